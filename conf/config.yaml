@@ -1,0 +1,22 @@
+# glx: one active-learning run. Groups: system/ model/ method/ planner/.
+defaults:
+  - _self_
+  - system: cartpole
+  - model: exact_gp
+  - planner: lbfgsb
+  - method: iglob
+
+seed: 0
+resume: false        # continue a run dir from its last completed iteration
+eval_initial: false  # also score the D_init model, as iteration 0
+progress: true       # tqdm bar over iterations
+torch_threads: null  # e.g. 1 per job in parallel sweeps
+
+hydra:
+  run:
+    dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${hydra:runtime.choices.method}_${hydra:runtime.choices.system}_seed${seed}
+  sweep:
+    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}_${hydra:runtime.choices.method}_${hydra:runtime.choices.system}_seed${seed}
+  job:
+    chdir: false

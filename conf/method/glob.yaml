@@ -1,0 +1,7 @@
+# Global and local explorations (Algorithm 1): eqs. 12, 14, 15, 16.
+_target_: glx.methods.Glob
+M: ${horizons.glob.M}
+T: ${horizons.glob.T}
+Q: 1.0
+R: 0.01
+Q_T: 10.0

@@ -1,0 +1,3 @@
+# Informative control trajectory: eq. 11 from x0 over T steps.
+_target_: glx.methods.Info
+T: ${horizons.info.T}

@@ -1,0 +1,1 @@
+"""glx: actively learning GP models of dynamical systems (Tang et al., 2022)."""

@@ -1,0 +1,41 @@
+"""Glob: global and local explorations (paper Algorithm 1)."""
+
+from __future__ import annotations
+
+import torch
+
+from glx.methods.base import Proposal
+from glx.methods.planned import PlannedMethod, Weight, _check_horizon
+from glx.models.base import DynamicsModel
+from glx.planning.base import Planner
+from glx.planning.objectives import mean_rollout
+from glx.systems.base import System
+
+
+class Glob(PlannedMethod):
+    """Algorithm 1: ``z*`` by eq. 12; steer ``M`` steps (eq. 14); ``x_{M+1}`` by eq. 15; explore ``T`` steps (eq. 16).
+
+    Executes ``M + 1 + T`` actions: ``u_0..u_{M-1}, u*, u_{M+1}..u_{M+T}``.
+    """
+
+    def __init__(self, *, M: int, T: int, planner: Planner, Q: Weight = 1.0,
+                 R: Weight = 0.01, Q_T: Weight = 10.0) -> None:
+        super().__init__(planner=planner, Q=Q, R=R, Q_T=Q_T)
+        self.M, self.T = _check_horizon("M", M), _check_horizon("T", T)
+
+    @property
+    def n_actions(self) -> int:
+        return self.M + 1 + self.T
+
+    def propose(self, model: DynamicsModel, system: System,
+                generator: torch.Generator) -> Proposal:
+        x_star, u_star, point = self.informative_point(model, system, generator)
+        steer, reach = self.steer(model, system, x_star, self.M, generator)
+        head = torch.cat([steer, u_star[None]])
+        with torch.no_grad():  # eq. 15: x_{M+1} under the model
+            states, _ = mean_rollout(model, system.features(system.x0)[None], head[None])
+        _, local, traj = self.informative_trajectory(model, system, self.T, generator,
+                                                     f0=states[0, -1])
+        return Proposal(actions=torch.cat([head, local]), target=x_star,
+                        info={**point.summary("point"), **reach.summary("steer"),
+                              **traj.summary("trajectory"), "entropy_target": -point.fval})

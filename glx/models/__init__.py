@@ -1,0 +1,6 @@
+"""GP dynamics models: fit by exact marginal likelihood, fast exact prediction."""
+
+from glx.models.base import DynamicsModel
+from glx.models.exact_gp import ExactGPModel, ExactPredictor, load_model
+
+__all__ = ["DynamicsModel", "ExactGPModel", "ExactPredictor", "load_model"]

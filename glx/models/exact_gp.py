@@ -1,0 +1,324 @@
+"""Exact independent-output GP dynamics model (paper §II.A, eqs. 2-6)."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import gpytorch
+import torch
+from botorch.fit import fit_gpytorch_mll
+from gpytorch.constraints import Interval
+from gpytorch.kernels import RBFKernel, ScaleKernel
+from gpytorch.likelihoods import GaussianLikelihood
+from gpytorch.means import ZeroMean
+from gpytorch.mlls import ExactMarginalLogLikelihood
+from torch import Tensor
+
+from glx.models.base import DynamicsModel
+
+log = logging.getLogger(__name__)
+DTYPE = torch.float64
+TARGETS = ("next", "delta")
+
+
+@contextmanager
+def exact_settings():
+    """GPyTorch settings for exact, Cholesky-based inference.
+
+    Set explicitly, because importing botorch changes gpytorch's global defaults
+    (STACK-NOTES.md): without this the CG/Lanczos approximations are used above
+    a size threshold.
+    """
+    with gpytorch.settings.fast_computations(False, False, False), \
+            gpytorch.settings.max_cholesky_size(10**7):
+        yield
+
+
+class _BatchExactGP(gpytorch.models.ExactGP):
+    """One exact GP per output as a batch: zero mean, SE-ARD kernel with signal variance."""
+
+    def __init__(self, x: Tensor, y: Tensor, likelihood: GaussianLikelihood,
+                 lengthscale_bounds: Sequence[float], outputscale_bounds: Sequence[float]):
+        m, _, d = x.shape
+        super().__init__(x, y, likelihood)
+        batch = torch.Size([m])
+        self.mean_module = ZeroMean(batch_shape=batch)
+        self.covar_module = ScaleKernel(
+            RBFKernel(ard_num_dims=d, batch_shape=batch,
+                      lengthscale_constraint=Interval(*lengthscale_bounds)),
+            batch_shape=batch, outputscale_constraint=Interval(*outputscale_bounds))
+
+    def forward(self, x: Tensor) -> gpytorch.distributions.MultivariateNormal:
+        return gpytorch.distributions.MultivariateNormal(self.mean_module(x),
+                                                         self.covar_module(x))
+
+    def transform_inputs(self, X: Tensor, input_transform=None) -> Tensor:  # noqa: N803
+        # botorch's fitting loop calls this on any model; a plain ExactGP has none.
+        return X
+
+
+@dataclass(frozen=True)
+class ExactPredictor:
+    """Fast exact GP prediction from cached factors (eqs. 5, 6).
+
+    Built once per fit. For each output ``j`` it keeps the scaled training inputs
+    ``X / l_j``, ``alpha_j = (K_j + s_n^2 I)^{-1} y_j`` and ``L_j^{-1}`` where
+    ``L_j L_j^T = K_j + s_n^2 I``. A prediction is then three batched matmuls,
+    differentiable in the test inputs: GPyTorch's posterior re-enters its
+    linear-operator machinery on every call, which is 10-20x slower for the
+    thousands of sequential calls a shooting planner makes (STACK-NOTES.md).
+
+    Shapes: ``m`` outputs, ``N`` training points, ``d`` inputs.
+    """
+
+    x_scaled: Tensor  # m x N x d, centred
+    center: Tensor  # m x 1 x d
+    x_sq: Tensor  # m x N
+    inv_lengthscale: Tensor  # m x d
+    outputscale: Tensor  # m
+    noise: Tensor  # m
+    alpha: Tensor  # m x N
+    chol_inv_t: Tensor  # m x N x N, L^{-T}
+
+    @classmethod
+    def build(cls, x: Tensor, y: Tensor, lengthscale: Tensor, outputscale: Tensor,
+              noise: Tensor) -> ExactPredictor:
+        """Factorise once. ``x``: `N x d`, ``y``: `m x N`, ``lengthscale``: `m x d`."""
+        inv_l = 1.0 / lengthscale
+        xs = x[None] * inv_l[:, None, :]
+        # Centring before the |a|^2 + |b|^2 - 2ab expansion limits cancellation.
+        center = xs.mean(dim=1, keepdim=True)
+        xs = xs - center
+        x_sq = (xs**2).sum(-1)
+        k = cls._kernel(xs, xs, x_sq, x_sq, outputscale)
+        n = x.shape[0]
+        k = k + noise[:, None, None] * torch.eye(n, dtype=x.dtype)
+        chol = torch.linalg.cholesky(k)
+        alpha = torch.cholesky_solve(y[..., None], chol)[..., 0]
+        eye = torch.eye(n, dtype=x.dtype).expand_as(chol)
+        chol_inv = torch.linalg.solve_triangular(chol, eye, upper=False)
+        return cls(xs, center, x_sq, inv_l, outputscale, noise, alpha, chol_inv.transpose(-1, -2))
+
+    @staticmethod
+    def _kernel(a: Tensor, b: Tensor, a_sq: Tensor, b_sq: Tensor, outputscale: Tensor):
+        sq = a_sq[..., :, None] + b_sq[..., None, :] - 2 * a @ b.transpose(-1, -2)
+        return outputscale[:, None, None] * torch.exp(-0.5 * sq.clamp_min(0.0))
+
+    def __call__(self, z: Tensor) -> tuple[Tensor, Tensor]:
+        """Latent mean and variance at ``z`` (`B x d`), each `B x m`."""
+        zs = z[None] * self.inv_lengthscale[:, None, :] - self.center  # m x B x d
+        k = self._kernel(zs, self.x_scaled, (zs**2).sum(-1), self.x_sq, self.outputscale)
+        mean = (k @ self.alpha[..., None])[..., 0]
+        v = k @ self.chol_inv_t  # m x B x N
+        var = (self.outputscale[:, None] - (v**2).sum(-1)).clamp_min(0.0)
+        return mean.transpose(0, 1), var.transpose(0, 1)
+
+
+class ExactGPModel(DynamicsModel):
+    """Independent exact GPs, one per GP-state dimension (paper §II.A).
+
+    Zero mean, squared-exponential ARD kernel with signal variance plus Gaussian
+    noise (eq. 2); hyperparameters maximise the exact marginal log likelihood
+    (eq. 3) with L-BFGS-B (botorch's ``fit_gpytorch_mll``); float64 throughout.
+
+    Scaling (documented in the README): inputs are mapped to ``[-1, 1]`` with
+    fixed bounds (the GP state over the evaluation box and the action bounds),
+    never bounds learned from the growing data; each output is divided by its
+    root-mean-square over the training targets (no centring, so the prior mean
+    stays zero as in the paper). Hyperparameter bounds in these units keep a fit
+    on 41 points from degenerating: length-scales in ``lengthscale_bounds`` (the
+    input box spans 2), signal variances in ``outputscale_bounds``, noise
+    variances in ``noise_bounds`` (the simulators are noise free; the floor keeps
+    the Cholesky factor well conditioned).
+
+    Args:
+        input_low, input_high: fixed bounds of the GP input ``(f, u)``, `d_f + d_u`.
+        target: ``"next"`` (predict ``x_{t+1}``, the paper) or ``"delta"``
+            (predict ``x_{t+1} - x_t``).
+        drop_invariant: leave the system's invariant GP-state dimensions
+            ``invariant_dims`` out of the GP input (default: keep them, as the
+            paper does). Their outputs are then always modelled as deltas, since
+            ``y_{t+1}`` itself depends on ``y_t``.
+        invariant_dims: indices of the GP-state dimensions the dynamics do not
+            depend on (passed by the run from the system).
+        fit_maxiter: L-BFGS-B iterations of the hyperparameter fit.
+    """
+
+    def __init__(
+        self,
+        *,
+        input_low: Sequence[float] | Tensor,
+        input_high: Sequence[float] | Tensor,
+        d_f: int,
+        target: str = "next",
+        drop_invariant: bool = False,
+        invariant_dims: Sequence[int] = (),
+        lengthscale_bounds: Sequence[float] = (0.05, 50.0),
+        outputscale_bounds: Sequence[float] = (1e-3, 1e3),
+        noise_bounds: Sequence[float] = (1e-6, 1e-1),
+        fit_maxiter: int = 500,
+    ) -> None:
+        if target not in TARGETS:
+            raise ValueError(f"model.target must be one of {TARGETS}, got {target!r}")
+        for name, (lo, hi) in [("lengthscale_bounds", lengthscale_bounds),
+                               ("outputscale_bounds", outputscale_bounds),
+                               ("noise_bounds", noise_bounds)]:
+            if not 0 < lo < hi:
+                raise ValueError(f"model.{name} must satisfy 0 < low < high, got {[lo, hi]}")
+        self.input_low = torch.as_tensor(input_low, dtype=DTYPE)
+        self.input_high = torch.as_tensor(input_high, dtype=DTYPE)
+        self.d_f = int(d_f)
+        if self.input_low.shape != self.input_high.shape or self.input_low.numel() <= d_f:
+            raise ValueError("model input bounds must have d_f + d_u entries, got "
+                             f"{self.input_low.numel()} for d_f={d_f}")
+        if not bool((self.input_low < self.input_high).all()):
+            raise ValueError(f"model input bounds need low < high, got {self.input_low.tolist()}"
+                             f" and {self.input_high.tolist()}")
+        bad = [i for i in invariant_dims if not 0 <= i < d_f]
+        if bad:
+            raise ValueError(f"invariant_dims {bad} are not GP-state indices 0..{d_f - 1}")
+        self.target = target
+        self.drop_invariant = bool(drop_invariant)
+        self.invariant_dims = tuple(int(i) for i in invariant_dims)
+        self.ignored_inputs = self.invariant_dims if self.drop_invariant else ()
+        self.lengthscale_bounds = tuple(float(v) for v in lengthscale_bounds)
+        self.outputscale_bounds = tuple(float(v) for v in outputscale_bounds)
+        self.noise_bounds = tuple(float(v) for v in noise_bounds)
+        self.fit_maxiter = int(fit_maxiter)
+        n_in = self.input_low.numel()
+        self.input_idx = torch.tensor([i for i in range(n_in) if i not in self.ignored_inputs])
+        self.delta_mask = torch.zeros(d_f, dtype=torch.bool)
+        self.delta_mask[list(self.ignored_inputs)] = True
+        if target == "delta":
+            self.delta_mask[:] = True
+        self._data: tuple[Tensor, Tensor, Tensor] | None = None
+        self.predictor: ExactPredictor | None = None
+
+    # ------------------------------------------------------------------ data
+    def _inputs(self, f: Tensor, u: Tensor) -> Tensor:
+        z = torch.cat([f, u], dim=-1)[..., self.input_idx]
+        lo, hi = self.input_low[self.input_idx], self.input_high[self.input_idx]
+        return 2 * (z - lo) / (hi - lo) - 1
+
+    def _targets(self, f: Tensor, f_next: Tensor) -> Tensor:
+        return torch.where(self.delta_mask, f_next - f, f_next)
+
+    @property
+    def n_train(self) -> int:
+        return 0 if self._data is None else int(self._data[0].shape[0])
+
+    # ------------------------------------------------------------------- fit
+    def fit(self, f: Tensor, u: Tensor, f_next: Tensor) -> None:
+        f, u, f_next = (t.to(DTYPE) for t in (f, u, f_next))
+        z = self._inputs(f, u)
+        y = self._targets(f, f_next)
+        self.y_scale = y.pow(2).mean(0).sqrt().clamp_min(1e-8)
+        ys = (y / self.y_scale).T.contiguous()  # m x N
+        m = ys.shape[0]
+        likelihood = GaussianLikelihood(batch_shape=torch.Size([m]),
+                                        noise_constraint=Interval(*self.noise_bounds))
+        gp = _BatchExactGP(z.expand(m, *z.shape), ys, likelihood,
+                           self.lengthscale_bounds, self.outputscale_bounds).to(DTYPE)
+        gp.covar_module.base_kernel.lengthscale = torch.clamp(
+            torch.ones(m, 1, z.shape[-1], dtype=DTYPE), *self.lengthscale_bounds)
+        gp.covar_module.outputscale = torch.ones(m, dtype=DTYPE)
+        likelihood.noise = torch.full((m, 1), 1e-4, dtype=DTYPE).clamp(*self.noise_bounds)
+        mll = ExactMarginalLogLikelihood(likelihood, gp)
+        with exact_settings():
+            fit_gpytorch_mll(mll, optimizer_kwargs={"options": {"maxiter": self.fit_maxiter}})
+        self._data = (f, u, f_next)
+        self._gp = gp
+        self._set_hyperparameters(
+            gp.covar_module.base_kernel.lengthscale.detach()[:, 0, :],
+            gp.covar_module.outputscale.detach(),
+            likelihood.noise.detach().reshape(m))
+
+    def _set_hyperparameters(self, lengthscale: Tensor, outputscale: Tensor,
+                             noise: Tensor) -> None:
+        f, u, f_next = self._data
+        y = (self._targets(f, f_next) / self.y_scale).T
+        self.lengthscale, self.outputscale, self.noise = lengthscale, outputscale, noise
+        self.predictor = ExactPredictor.build(self._inputs(f, u), y, lengthscale,
+                                              outputscale, noise)
+
+    # --------------------------------------------------------------- predict
+    def predict(self, f: Tensor, u: Tensor) -> tuple[Tensor, Tensor]:
+        if self.predictor is None:
+            raise RuntimeError("ExactGPModel.predict called before fit")
+        shape = f.shape[:-1]
+        f2, u2 = f.reshape(-1, f.shape[-1]), u.reshape(-1, u.shape[-1])
+        mean, var = self.predictor(self._inputs(f2, u2))
+        mean = mean * self.y_scale
+        mean = torch.where(self.delta_mask, f2 + mean, mean)
+        var = (var + self.noise) * self.y_scale**2
+        return mean.reshape(*shape, -1), var.reshape(*shape, -1)
+
+    def hyperparameters(self) -> dict[str, list]:
+        """Fitted hyperparameters in the model's scaled units, per output."""
+        return {"lengthscale": self.lengthscale.tolist(),
+                "outputscale": self.outputscale.tolist(),
+                "noise": self.noise.tolist(), "y_scale": self.y_scale.tolist()}
+
+    # ---------------------------------------------------------- persistence
+    def state(self) -> dict:
+        """Everything needed to rebuild the fitted model: tensors, lists and strings."""
+        if self._data is None:
+            raise RuntimeError("ExactGPModel.state called before fit")
+        f, u, f_next = self._data
+        return {
+            "kind": "ExactGPModel",
+            "config": {"input_low": self.input_low, "input_high": self.input_high,
+                       "d_f": self.d_f, "target": self.target,
+                       "drop_invariant": self.drop_invariant,
+                       "invariant_dims": list(self.invariant_dims),
+                       "lengthscale_bounds": list(self.lengthscale_bounds),
+                       "outputscale_bounds": list(self.outputscale_bounds),
+                       "noise_bounds": list(self.noise_bounds),
+                       "fit_maxiter": self.fit_maxiter},
+            "data": {"f": f, "u": u, "f_next": f_next},
+            "hyperparameters": {"lengthscale": self.lengthscale,
+                                "outputscale": self.outputscale, "noise": self.noise,
+                                "y_scale": self.y_scale},
+        }
+
+    def save(self, path: str | Path) -> None:
+        torch.save(self.state(), path)
+
+    @classmethod
+    def from_state(cls, state: dict) -> ExactGPModel:
+        model = cls(**state["config"])
+        data = state["data"]
+        model._data = (data["f"], data["u"], data["f_next"])
+        hp = state["hyperparameters"]
+        model.y_scale = hp["y_scale"]
+        model._set_hyperparameters(hp["lengthscale"], hp["outputscale"], hp["noise"])
+        return model
+
+    def reference_posterior(self, f: Tensor, u: Tensor) -> tuple[Tensor, Tensor]:
+        """GPyTorch's own posterior (latent mean, latent variance) in scaled units.
+
+        A slow path kept for testing the fast predictor against; `B x m` each.
+        Only available on the model object that ran ``fit``.
+        """
+        z = self._inputs(f, u)
+        self._gp.eval()
+        with torch.no_grad(), exact_settings(), gpytorch.settings.fast_pred_var(False):
+            post = self._gp(z.expand(self._gp.train_targets.shape[0], *z.shape))
+            return post.mean.T, post.variance.T
+
+
+def load_model(path: str | Path) -> ExactGPModel:
+    """Load a ``model.pt`` written by a run (``torch.load(weights_only=True)``).
+
+    The returned model predicts exactly as the saved one did: the training data
+    and fitted hyperparameters are restored and the cached factors rebuilt; no
+    re-fit happens.
+    """
+    state = torch.load(path, weights_only=True)
+    if state.get("kind") != "ExactGPModel":
+        raise ValueError(f"{path}: not a glx model file (kind={state.get('kind')!r})")
+    return ExactGPModel.from_state(state)
