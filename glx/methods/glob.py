@@ -13,7 +13,8 @@ from glx.systems.base import System
 
 
 class Glob(PlannedMethod):
-    """Algorithm 1: ``z*`` by eq. 12; steer ``M`` steps (eq. 14); ``x_{M+1}`` by eq. 15; explore ``T`` steps (eq. 16).
+    """Algorithm 1: ``z*`` by eq. 12, steer ``M`` steps (eq. 14), ``x_{M+1}`` by eq. 15,
+    then explore ``T`` steps (eq. 16).
 
     Executes ``M + 1 + T`` actions: ``u_0..u_{M-1}, u*, u_{M+1}..u_{M+T}``.
     """

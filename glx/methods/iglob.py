@@ -12,7 +12,8 @@ from glx.systems.base import System
 
 
 class IGlob(PlannedMethod):
-    """Algorithm 2: ``(x̄0, ū_0..ū_{T-1})`` by eq. 17, then steer to ``x̄0`` in ``M`` steps (eq. 18).
+    """Algorithm 2: ``(x̄0, ū_0..ū_{T-1})`` by eq. 17, then steer to ``x̄0`` in ``M``
+    steps (eq. 18).
 
     Executes ``M + T`` actions: ``u_0..u_{M-1}, ū_0..ū_{T-1}``.
     """

@@ -116,7 +116,7 @@ class PlannedMethod(Method):
 
     def steer(self, model: DynamicsModel, system: System, target: Tensor, M: int,
               gen: torch.Generator) -> tuple[Tensor, PlanResult]:
-        """Actions ``u_0..u_{M-1}`` that drive the GP mean from ``x0`` to ``target`` (eqs. 14, 18).
+        """Actions ``u_0..u_{M-1}`` driving the GP mean from ``x0`` to ``target`` (eqs. 14, 18).
 
         Args:
             target: system-coordinate target state, `d_x`.
