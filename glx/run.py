@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 from torch import Tensor
@@ -43,20 +44,30 @@ def _seeds(seed: int) -> tuple[int, int]:
     return int(init), int(method)
 
 
+def _make(cfg: DictConfig, key: str, **kwargs: Any) -> Any:
+    """``instantiate(cfg[key])``, re-raising a component's own ``ValueError`` unwrapped."""
+    try:
+        return instantiate(cfg[key], **kwargs)
+    except InstantiationException as err:
+        if isinstance(err.__cause__, ValueError):
+            raise ValueError(f"{key} ({cfg[key]._target_}): {err.__cause__}") from None
+        raise
+
+
 def build(cfg: DictConfig) -> tuple[System, DynamicsModel, Method, Evaluator]:
     """Instantiate the run's components from ``cfg`` and check them before any work."""
     for key in ("n_iter", "rollout_length"):
         if int(cfg[key]) < 1:
             raise ValueError(f"{key} must be a positive integer, got {cfg[key]}")
-    system: System = instantiate(cfg.system)
+    system: System = _make(cfg, "system")
     lo, hi = system.feature_bounds()
     invariant = [system.feature_names.index(n) for n in system.invariant_features]
-    model: DynamicsModel = instantiate(
-        cfg.model, input_low=torch.cat([lo, system.u_min]).tolist(),
+    model: DynamicsModel = _make(
+        cfg, "model", input_low=torch.cat([lo, system.u_min]).tolist(),
         input_high=torch.cat([hi, system.u_max]).tolist(), d_f=system.d_f,
         invariant_dims=invariant)
-    planner = instantiate(cfg.planner) if "planner" in cfg else None
-    method: Method = instantiate(cfg.method, planner=planner)
+    planner = _make(cfg, "planner") if "planner" in cfg else None
+    method: Method = _make(cfg, "method", planner=planner)
     if method.n_actions != int(cfg.rollout_length):
         raise ValueError(
             f"method {cfg.method._target_} executes {method.n_actions} actions per "

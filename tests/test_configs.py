@@ -1,0 +1,67 @@
+"""The config tree: every option of every group composes and instantiates; bad input fails early."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from conftest import CONF, compose_cfg
+from hydra.errors import MissingConfigException
+from hydra.utils import instantiate
+
+from glx.run import build, run
+
+GROUPS = {g: sorted(p.stem for p in (CONF / g).glob("*.yaml"))
+          for g in ("system", "model", "method", "planner")}
+
+
+def test_groups_are_populated():
+    assert set(GROUPS["method"]) >= {"random", "sepa", "info", "glob", "iglob"}
+    assert "cartpole" in GROUPS["system"]
+
+
+@pytest.mark.parametrize("group, option", [(g, o) for g, opts in GROUPS.items() for o in opts])
+def test_every_option_composes_and_builds(group, option, tmp_path):
+    overrides = [f"{group}={option}"]
+    if option == "mjcf":
+        from test_mujoco import write_pendulum
+        overrides.append(f"system.xml_path={write_pendulum(tmp_path)}")
+    cfg = compose_cfg(overrides, shrink=False)
+    system, model, method, evaluator = build(cfg)
+    assert method.n_actions == cfg.rollout_length
+    assert system.d_f == len(evaluator.names)
+
+
+def test_default_is_iglob_on_cartpole():
+    cfg = compose_cfg([], shrink=False)
+    assert cfg.method._target_ == "glx.methods.IGlob"
+    assert cfg.system._target_ == "glx.systems.CartPole"
+    assert (cfg.n_iter, cfg.rollout_length) == (4, 41)
+
+
+@pytest.mark.parametrize("override", ["method=nope", "system=nope"])
+def test_unknown_option_names_the_value(override):
+    with pytest.raises(MissingConfigException, match="nope"):
+        compose_cfg([override])
+
+
+@pytest.mark.parametrize("override, match", [
+    ("n_iter=0", "n_iter must be a positive integer, got 0"),
+    ("rollout_length=-3", "rollout_length must be a positive integer, got -3"),
+    ("horizons.iglob.M=0", "method.M must be an integer >= 1, got 0"),
+    ("horizons.iglob.T=5", "executes 10 actions .* rollout_length=8"),
+    ("system.u_max=-1.0", "u_min < u_max"),
+    ("planner.restarts=0", "planner.restarts"),
+    ("model.target=bogus", "model.target must be one of"),
+])
+def test_bad_values_fail_before_any_work(override, match, tmp_path: Path):
+    cfg = compose_cfg([override])
+    with pytest.raises(ValueError, match=match):
+        run(cfg, output_dir=tmp_path)
+    assert not (tmp_path / "metrics.jsonl").exists()
+
+
+def test_planner_instantiates_from_its_group():
+    cfg = compose_cfg([], shrink=False)
+    planner = instantiate(cfg.planner)
+    assert planner.restarts == cfg.planner.restarts

@@ -1,0 +1,95 @@
+"""Metrics against hand-computed answers; the evaluator against a perfect model."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+from scipy.stats import multivariate_normal
+
+from glx.evaluation import Evaluator, exploration_ratio, gaussian_entropy, mape, rmse
+from glx.models.base import DynamicsModel
+from glx.systems import CartPole
+
+D = torch.float64
+
+
+def test_rmse_and_mape_hand_example():
+    pred = torch.tensor([[1.0, 2.0], [3.0, 0.0]], dtype=D)
+    true = torch.tensor([[2.0, 2.0], [1.0, 4.0]], dtype=D)
+    torch.testing.assert_close(rmse(pred, true), torch.tensor([math.sqrt(2.5), math.sqrt(8)],
+                                                              dtype=D))
+    # |1-2|/2 = .5, |3-1|/1 = 2 -> 1.25 ; 0/2 = 0, 4/4 = 1 -> .5
+    torch.testing.assert_close(mape(pred, true), torch.tensor([1.25, 0.5], dtype=D))
+
+
+def test_mape_guard_only_prevents_division_by_zero():
+    out = mape(torch.tensor([[1.0]], dtype=D), torch.tensor([[0.0]], dtype=D), eps=1e-6)
+    assert float(out) == 1e6
+
+
+def test_entropy_matches_scipy():
+    var = torch.tensor([[0.3, 1.7, 4e-4], [2.0, 2.0, 2.0]], dtype=D)
+    for row in var:
+        ref = multivariate_normal(mean=np.zeros(3), cov=np.diag(row.numpy())).entropy()
+        assert abs(float(gaussian_entropy(row)) - ref) < 1e-12
+    # one dimension: eq. 10's 1/2 (1 + ln(2 pi s^2))
+    s2 = 0.37
+    assert abs(float(gaussian_entropy(torch.tensor([s2], dtype=D)))
+               - 0.5 * (1 + math.log(2 * math.pi * s2))) < 1e-12
+
+
+def test_exploration_ratio_hand_example():
+    low, high = torch.tensor([0.0, 0.0], dtype=D), torch.tensor([1.0, 2.0], dtype=D)
+    q = torch.tensor([[0.1, 0.1], [0.15, 0.2], [0.9, 1.9], [1.0, 2.0],  # last two: one cell
+                      [0.6, 0.1], [5.0, 0.0]], dtype=D)  # [5, 0] is outside the box
+    # 2 x 4 cells; visited: (0,0), (1,3), (1,0)
+    assert exploration_ratio(q, low, high, [2, 4]) == 3 / 8
+
+
+class _TrueModel(DynamicsModel):
+    """The cart-pole's own dynamics in GP-state coordinates, with zero variance."""
+
+    def __init__(self, system: CartPole):
+        self.system = system
+
+    def fit(self, f, u, f_next):
+        pass
+
+    def predict(self, f, u):
+        x = torch.stack([f[..., 0], f[..., 1], torch.atan2(f[..., 2], f[..., 3]), f[..., 4]], -1)
+        nxt = self.system.features(self.system.step(x, u))
+        return nxt, torch.ones_like(nxt)
+
+    def save(self, path):
+        pass
+
+    @property
+    def n_train(self):
+        return 0
+
+
+def test_evaluator_scores_the_true_dynamics_as_perfect():
+    sys = CartPole()
+    ev = Evaluator(sys, n_onestep=100, horizon=5, n_trajectories=3, trajectory_length=20,
+                   starts_per_trajectory=4)
+    result = ev(_TrueModel(sys), sys.rollout(sys.sample_actions(30, torch.Generator())))
+    for family in ("onestep_rmse", "longterm_rmse"):
+        assert set(result[family]) == set(sys.feature_names)
+        assert max(result[family].values()) < 1e-9
+    assert 0 < result["exploration_ratio"] <= 1
+
+
+def test_evaluator_data_do_not_depend_on_the_global_seed():
+    sys = CartPole()
+    kw = dict(n_onestep=10, horizon=2, n_trajectories=2, trajectory_length=5,
+              starts_per_trajectory=2)
+    torch.manual_seed(0)
+    a = Evaluator(sys, **kw)
+    torch.manual_seed(1)
+    b = Evaluator(sys, **kw)
+    assert torch.equal(a.onestep_f, b.onestep_f) and torch.equal(a.longterm_u, b.longterm_u)
+    # the first test trajectory starts at x0
+    states, _ = sys.test_trajectories(2, 5, seed=7)
+    assert torch.equal(states[0, 0], sys.x0)

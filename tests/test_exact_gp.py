@@ -1,0 +1,134 @@
+"""The exact GP: fast predictor vs GPyTorch and vs a hand-written posterior."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from glx.models import ExactGPModel, ExactPredictor, load_model
+from glx.systems import CartPole
+
+D = torch.float64
+
+
+def _data(n=80, seed=0):
+    sys = CartPole()
+    gen = torch.Generator().manual_seed(seed)
+    actions = sys.sample_actions(n, gen)
+    states = sys.rollout(actions)
+    f = sys.features(states)
+    return sys, f[:-1], actions, f[1:]
+
+
+def _model(sys, **kw):
+    lo, hi = sys.feature_bounds()
+    return ExactGPModel(input_low=torch.cat([lo, sys.u_min]),
+                        input_high=torch.cat([hi, sys.u_max]), d_f=sys.d_f,
+                        invariant_dims=[0], **kw)
+
+
+def test_predictor_matches_hand_computed_posterior():
+    """Eqs. 5 and 6 written out with numpy-style dense algebra for one output."""
+    gen = torch.Generator().manual_seed(1)
+    x = torch.rand(15, 2, generator=gen, dtype=D)
+    y = torch.sin(3 * x[:, 0]) + x[:, 1] ** 2
+    ls, sf2, sn2 = torch.tensor([0.3, 0.7], dtype=D), 1.7, 1e-3
+    z = torch.rand(7, 2, generator=gen, dtype=D)
+
+    def k(a, b):
+        d = (a[:, None, :] - b[None, :, :]) / ls
+        return sf2 * torch.exp(-0.5 * (d**2).sum(-1))
+
+    kxx = k(x, x) + sn2 * torch.eye(15, dtype=D)
+    mean_ref = k(z, x) @ torch.linalg.solve(kxx, y)
+    var_ref = sf2 - (k(z, x) @ torch.linalg.solve(kxx, k(x, z))).diagonal()
+    pred = ExactPredictor.build(x, y[None], ls[None], torch.tensor([sf2], dtype=D),
+                                torch.tensor([sn2], dtype=D))
+    mean, var = pred(z)
+    torch.testing.assert_close(mean[:, 0], mean_ref, rtol=0, atol=1e-10)
+    torch.testing.assert_close(var[:, 0], var_ref, rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("target", ["next", "delta"])
+def test_fast_predictor_matches_gpytorch_posterior(target):
+    """To 1e-8 in mean and variance, near the data and across the evaluation box.
+
+    With the default noise floor (1e-6) the kernel matrix can reach a condition
+    number near 1e9, where both implementations' rounding alone differs by ~1e-7;
+    the box-wide comparison therefore uses the libraries' common floor 1e-4.
+    """
+    sys, f, u, f_next = _data()
+    gen = torch.Generator().manual_seed(3)
+    for floor, (fq, uq) in [(1e-6, (f + 0.01, u)),
+                            (1e-4, (sys.features(sys.sample_states(300, gen)),
+                                    sys.sample_actions(300, gen)))]:
+        model = _model(sys, target=target, noise_bounds=(floor, 0.1))
+        model.fit(f, u, f_next)
+        mean, var = model.predictor(model._inputs(fq, uq))
+        ref_mean, ref_var = model.reference_posterior(fq, uq)
+        torch.testing.assert_close(mean, ref_mean, rtol=0, atol=1e-8)
+        torch.testing.assert_close(var, ref_var, rtol=0, atol=1e-8)
+
+
+def test_predict_units_and_training_fit():
+    sys, f, u, f_next = _data()
+    model = _model(sys)
+    model.fit(f, u, f_next)
+    mean, var = model.predict(f, u)
+    assert mean.shape == var.shape == f.shape
+    assert bool((var > 0).all())
+    # a noise-free simulator is interpolated closely at the training inputs
+    assert float((mean - f_next).abs().max()) < 0.05
+    # hyperparameters stay inside their documented bounds
+    assert min(model.lengthscale.min().item(), 1) >= 0.05 - 1e-12
+    assert model.noise.min().item() >= 1e-6 - 1e-15
+
+
+def test_predict_is_differentiable_and_batched():
+    sys, f, u, f_next = _data(40)
+    model = _model(sys)
+    model.fit(f, u, f_next)
+    fq = f[:6].clone().reshape(2, 3, -1).requires_grad_(True)
+    mean, var = model.predict(fq, u[:6].reshape(2, 3, -1))
+    assert mean.shape == (2, 3, 5)
+    (g,) = torch.autograd.grad(mean.sum() + var.sum(), fq)
+    assert torch.isfinite(g).all() and g.abs().sum() > 0
+    m2, v2 = model.predict(f[:6], u[:6])
+    torch.testing.assert_close(mean.reshape(6, -1), m2)
+
+
+def test_save_load_predicts_identically(tmp_path):
+    sys, f, u, f_next = _data(40)
+    model = _model(sys, target="delta", drop_invariant=True)
+    model.fit(f, u, f_next)
+    model.save(tmp_path / "model.pt")
+    loaded = load_model(tmp_path / "model.pt")
+    gen = torch.Generator().manual_seed(5)
+    fq, uq = sys.features(sys.sample_states(50, gen)), sys.sample_actions(50, gen)
+    for a, b in zip(model.predict(fq, uq), loaded.predict(fq, uq), strict=True):
+        assert torch.equal(a, b)
+    assert loaded.ignored_inputs == (0,) and loaded.target == "delta"
+
+
+def test_drop_invariant_makes_predictions_independent_of_y():
+    sys, f, u, f_next = _data(60)
+    model = _model(sys, drop_invariant=True)
+    model.fit(f, u, f_next)
+    shifted = f.clone()
+    shifted[:, 0] += 5.0
+    m1, v1 = model.predict(f, u)
+    m2, v2 = model.predict(shifted, u)
+    torch.testing.assert_close(v1, v2)
+    torch.testing.assert_close(m2[:, 1:], m1[:, 1:])
+    torch.testing.assert_close(m2[:, 0] - m1[:, 0], torch.full_like(m1[:, 0], 5.0))
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"target": "next_state"}, "model.target must be one of"),
+    ({"noise_bounds": (0.1, 0.01)}, "noise_bounds"),
+])
+def test_bad_model_options(kw, match):
+    sys = CartPole()
+    with pytest.raises(ValueError, match=match):
+        _model(sys, **kw)
+

@@ -1,0 +1,99 @@
+"""The loop end to end on shrunk configs: outputs, finiteness, sharing, resume."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from glx.logging import flatten, read_metrics
+from glx.models import load_model
+from glx.run import build, run
+
+KEYS = {"iteration", "n_samples", "onestep_rmse", "onestep_mape", "longterm_rmse",
+        "longterm_mape", "exploration_ratio", "entropy_sum", "time", "peak_rss_mb"}
+
+
+def _finite(record) -> bool:
+    return all(math.isfinite(v) for v in flatten(record).values())
+
+
+@pytest.mark.parametrize("method", ["random", "iglob"])
+def test_run_writes_every_output(small_cfg, tmp_path, method):
+    cfg = small_cfg(f"method={method}")
+    records = run(cfg, output_dir=tmp_path)
+    assert [r["iteration"] for r in records] == [1, 2]
+    lines = read_metrics(tmp_path / "metrics.jsonl")
+    assert lines == json.loads(json.dumps(records))
+    for r in lines:
+        assert KEYS <= set(r) and _finite(r)
+        assert set(r["time"]) == {"fit", "plan", "execute", "evaluate"}
+        assert set(r["onestep_rmse"]) == {"y", "ydot", "sin_theta", "cos_theta", "thetadot"}
+    assert [r["n_samples"] for r in lines] == [16, 24]
+    data = np.load(tmp_path / "data.npz")
+    assert data["x"].shape == (24, 4) and data["u"].shape == (24, 1)
+    assert np.bincount(data["iteration"]).tolist() == [8, 8, 8]
+    # consecutive transitions of one rollout chain up; every rollout starts at x0
+    assert np.allclose(data["x"][1:8], data["x_next"][:7])
+    assert np.allclose(data["x"][[0, 8, 16]], 0.0)
+    assert list((tmp_path / "tb").glob("events.out.tfevents.*"))
+    model = load_model(tmp_path / "model.pt")
+    assert model.n_train == 24
+    if method == "iglob":
+        plan = lines[-1]["plan"]
+        assert {"target", "target_on_boundary", "target_closest_distance",
+                "entropy_planned", "steer/fval", "trajectory/iterations"} <= set(plan)
+
+
+def test_initial_data_are_shared_across_methods(small_cfg, tmp_path):
+    for method in ("random", "info"):
+        run(small_cfg(f"method={method}", "n_iter=1"), output_dir=tmp_path / method)
+    a, b = (np.load(tmp_path / m / "data.npz") for m in ("random", "info"))
+    init = a["iteration"] == 0
+    assert np.array_equal(a["x"][init], b["x"][init])
+    assert np.array_equal(a["u"][init], b["u"][init])
+    assert not np.array_equal(a["u"][~init], b["u"][~init])
+
+
+def test_resume_continues_where_it_stopped(small_cfg, tmp_path):
+    full = run(small_cfg("method=random", "n_iter=3"), output_dir=tmp_path / "full")
+    run(small_cfg("method=random", "n_iter=2"), output_dir=tmp_path / "part")
+    resumed = run(small_cfg("method=random", "n_iter=3", "resume=true"),
+                  output_dir=tmp_path / "part")
+    assert [r["iteration"] for r in resumed] == [1, 2, 3]
+    assert len(read_metrics(tmp_path / "part" / "metrics.jsonl")) == 3
+    for key in ("onestep_rmse", "exploration_ratio"):
+        assert resumed[-1][key] == pytest.approx(full[-1][key], rel=1e-6)
+
+
+def test_seed_reproduces_a_run(small_cfg, tmp_path):
+    a = run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path / "a")
+    b = run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path / "b")
+    c = run(small_cfg("method=random", "n_iter=1", "seed=1"), output_dir=tmp_path / "c")
+    assert a[0]["onestep_rmse"] == b[0]["onestep_rmse"] != c[0]["onestep_rmse"]
+
+
+def test_command_line_entry_point(tmp_path):
+    from conftest import SHRINK
+    env = {**os.environ, "MUJOCO_GL": "disable"}
+    proc = subprocess.run(
+        [sys.executable, "-m", "glx", f"hydra.run.dir={tmp_path}", "method=random",
+         *[o for o in SHRINK if not o.startswith("n_iter")], "n_iter=1"],
+        capture_output=True, text=True, env=env, timeout=300,
+        cwd=Path(__file__).resolve().parents[1])
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert len(read_metrics(tmp_path / "metrics.jsonl")) == 1
+    assert (tmp_path / ".hydra" / "config.yaml").exists()
+
+
+def test_build_passes_runtime_sizes(small_cfg):
+    system, model, method, evaluator = build(small_cfg("model.drop_invariant=true"))
+    assert model.ignored_inputs == (0,)
+    assert torch.equal(model.input_low[-1:], system.u_min)
