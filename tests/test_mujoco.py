@@ -1,0 +1,173 @@
+"""MuJoCo systems: step vs hand-stepped MuJoCo, fixed point, bounded speeds, encodings."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from glx.run import run
+from glx.systems import MjcfSystem, Reacher2
+from glx.systems.mjcf import resolve_xml
+
+D = torch.float64
+PENDULUM = """
+<mujoco model="pendulum">
+  <option timestep="0.02" integrator="RK4"/>
+  <worldbody>
+    <body name="pole" pos="0 0 1">
+      <joint name="hinge" type="hinge" axis="0 1 0" damping="0.05"/>
+      <geom type="capsule" fromto="0 0 0 0 0 -0.5" size="0.03" mass="1"/>
+    </body>
+  </worldbody>
+  <actuator><motor joint="hinge" ctrlrange="-1 1" ctrllimited="true" gear="1"/></actuator>
+</mujoco>
+"""
+
+
+def write_pendulum(folder: Path) -> Path:
+    path = Path(folder) / "pendulum.xml"
+    path.write_text(PENDULUM)
+    return path
+
+
+def _systems():
+    return {"reacher2": Reacher2(), "reacher3": MjcfSystem(xml_path="reacher3")}
+
+
+def _hand_step(xml: Path, qpos, qvel, u, frame_skip=1):
+    m = mujoco.MjModel.from_xml_path(str(xml))
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:], d.ctrl[:] = qpos, qvel, u
+    for _ in range(frame_skip):
+        mujoco.mj_step(m, d)
+    return d.qpos.copy(), d.qvel.copy(), m, d
+
+
+@pytest.mark.parametrize("name", ["reacher2", "reacher3"])
+def test_step_matches_hand_stepped_mujoco(name):
+    sys = _systems()[name]
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        qpos = rng.uniform(-2.5, 2.5, sys.model.nq)
+        qpos[1] = rng.choice([-1, 1]) * rng.uniform(0.5, 2.5)  # away from θ2 = 0
+        qvel = rng.uniform(-5, 5, sys.model.nv)
+        u = rng.uniform(-0.3, 0.3, sys.model.nu)  # partly outside the bounds
+        qn, vn, m, d = _hand_step(sys.xml_path, qpos, qvel, np.clip(u, -0.2, 0.2))
+        x = sys.encode(qpos[None], qvel[None])
+        ours = sys.step(x, torch.from_numpy(u)[None])[0]
+        h = np.ones(sys.model.nq, dtype=bool)
+        expected = [np.cos(qn[h]), np.sin(qn[h])]
+        if name == "reacher2":
+            jacp = np.zeros((3, m.nv))
+            site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "fingertip")
+            mujoco.mj_forward(m, d)
+            mujoco.mj_jacSite(m, d, jacp, None, site)
+            expected.append(jacp[:2] @ vn)
+        else:
+            expected.append(vn)
+        np.testing.assert_allclose(ours.numpy(), np.concatenate(expected), atol=1e-9)
+
+
+def test_reacher2_geometry_and_velocity_is_the_fingertip_velocity():
+    sys = Reacher2()
+    assert sys.state_names == ("cos_joint0", "cos_joint1", "sin_joint0", "sin_joint1",
+                               "vx", "vy")
+    assert sys.dt == 0.01 and torch.equal(sys.u_max, torch.tensor([0.2, 0.2], dtype=D))
+    assert sys.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    # analytic Jacobian of a planar arm with links 0.1 and 0.11 (to the fingertip)
+    q = np.array([[0.3, 1.1]])
+    j = sys.jacobian(q)[0]
+    s1, c1 = math.sin(0.3), math.cos(0.3)
+    s12, c12 = math.sin(1.4), math.cos(1.4)
+    expected = np.array([[-0.1 * s1 - 0.11 * s12, -0.11 * s12],
+                         [0.1 * c1 + 0.11 * c12, 0.11 * c12]])
+    np.testing.assert_allclose(j, expected, atol=1e-12)
+    assert np.allclose(sys.model.dof_armature, 1) and np.allclose(sys.model.dof_damping, 1)
+    assert np.allclose(sys.model.actuator_gear[:, 0], 200)
+
+
+@pytest.mark.parametrize("name", ["reacher2", "reacher3"])
+def test_x0_is_a_fixed_point_under_zero_action(name):
+    sys = _systems()[name]
+    x = sys.rollout(torch.zeros(50, sys.d_u, dtype=D))
+    assert torch.allclose(x, sys.x0.expand_as(x), atol=1e-12)
+    assert torch.allclose(sys.step(sys.x0[None], torch.zeros(1, sys.d_u, dtype=D))[0], sys.x0)
+
+
+@pytest.mark.parametrize("name", ["reacher2", "reacher3"])
+def test_velocities_stay_bounded_under_bounded_torques(name):
+    sys = _systems()[name]
+    gen = torch.Generator().manual_seed(0)
+    # bang-bang actions: the worst case for speed; terminal speed gear*ctrl/damping = 40
+    actions = torch.sign(sys.sample_actions(500, gen)) * sys.u_max
+    qpos, qvel = sys.decode(sys.x0[None])
+    peak = 0.0
+    for u in actions.numpy():
+        qpos, qvel = sys.joint_step(qpos, qvel, u[None])
+        peak = max(peak, float(np.abs(qvel).max()))
+    assert np.isfinite(peak) and peak <= 40.0 + 1e-6
+
+
+@pytest.mark.parametrize("name", ["reacher2", "reacher3"])
+def test_encode_decode_round_trip_away_from_singularity(name):
+    sys = _systems()[name]
+    rng = np.random.default_rng(1)
+    qpos = rng.uniform(-3, 3, (20, sys.model.nq))
+    qpos[:, 1] = np.sign(qpos[:, 1]) * np.clip(np.abs(qpos[:, 1]), 0.3, 2.8)
+    qvel = rng.uniform(-8, 8, (20, sys.model.nv))
+    q2, v2 = sys.decode(sys.encode(qpos, qvel))
+    np.testing.assert_allclose(q2, qpos, atol=1e-10)
+    np.testing.assert_allclose(v2, qvel, atol=1e-8)
+    x = sys.encode(qpos, qvel)
+    torch.testing.assert_close(sys.from_box(sys.to_box(x)), x)
+
+
+def test_reacher2_singular_state_decodes_without_nan():
+    sys = Reacher2()
+    x = sys.encode(np.array([[0.4, 0.0]]), np.array([[2.0, -1.0]]))  # stretched arm
+    qpos, qvel = sys.decode(x)
+    assert np.all(np.isfinite(qvel))
+    # the decoded joint velocity reproduces the fingertip velocity
+    np.testing.assert_allclose(sys.encode(qpos, qvel).numpy(), x.numpy(), atol=1e-9)
+
+
+def test_reacher2_evaluation_states_lie_in_the_box():
+    sys = Reacher2()
+    x = sys.sample_states(300, torch.Generator().manual_seed(0))
+    q = sys.to_box(x)
+    assert x.shape == (300, 6)
+    assert bool(((q >= sys.box_low - 1e-9) & (q <= sys.box_high + 1e-9)).all())
+    assert float(q[:, 2:].abs().max()) > 3.0  # the sampler does reach high speeds
+
+
+def test_mjcf_loads_a_user_pendulum_and_runs_a_shrunk_loop(tmp_path, small_cfg):
+    xml = write_pendulum(tmp_path)
+    sys = MjcfSystem(xml_path=str(xml), frame_skip=2)
+    assert sys.state_names == ("cos_hinge", "sin_hinge", "hinge_dot")
+    assert sys.dt == pytest.approx(0.04)
+    assert torch.equal(sys.u_min, torch.tensor([-1.0], dtype=D))
+    records = run(small_cfg("system=mjcf", f"system.xml_path={xml}", "method=iglob",
+                            "system.frame_skip=2"), output_dir=tmp_path / "run")
+    assert len(records) == 2
+    assert all(math.isfinite(r["onestep_rmse"]["hinge_dot"]) for r in records)
+    assert records[-1]["exploration_ratio"] > 0
+
+
+def test_mjcf_rejects_bad_models(tmp_path):
+    with pytest.raises(FileNotFoundError, match="nope.xml"):
+        resolve_xml("nope.xml")
+    free = tmp_path / "free.xml"
+    free.write_text('<mujoco><worldbody><body><freejoint/><geom size="0.1"/></body>'
+                    '</worldbody><actuator/></mujoco>')
+    with pytest.raises(ValueError, match="hinge and slide joints only"):
+        MjcfSystem(xml_path=str(free))
+    unlimited = tmp_path / "unlimited.xml"
+    unlimited.write_text(PENDULUM.replace(' ctrlrange="-1 1" ctrllimited="true"',
+                                          ' ctrllimited="false"'))
+    with pytest.raises(ValueError, match="ctrlrange"):
+        MjcfSystem(xml_path=str(unlimited))
