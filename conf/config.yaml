@@ -1,5 +1,6 @@
 # glx: one active-learning run. Groups: system/ model/ method/ planner/.
 defaults:
+  - glx_schema   # typed schema (glx/config.py): wrong types fail at composition
   - _self_
   - system: cartpole
   - model: exact_gp

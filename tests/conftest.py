@@ -9,6 +9,8 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
+import glx  # noqa: F401  (registers the typed config schema)
+
 os.environ.setdefault("MUJOCO_GL", "disable")
 CONF = Path(__file__).resolve().parents[1] / "conf"
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 from conftest import CONF, compose_cfg
-from hydra.errors import MissingConfigException
+from hydra.errors import ConfigCompositionException, MissingConfigException
 from hydra.utils import instantiate
 
 from glx.run import build, run
@@ -65,3 +65,15 @@ def test_planner_instantiates_from_its_group():
     cfg = compose_cfg([], shrink=False)
     planner = instantiate(cfg.planner)
     assert planner.restarts == cfg.planner.restarts
+
+
+@pytest.mark.parametrize("override", ["seed=abc", "n_iter=1.5", "horizons.iglob.M=many",
+                                      "evaluation.n_onestep=lots"])
+def test_wrong_types_fail_at_composition(override):
+    with pytest.raises(ConfigCompositionException, match=override.split("=")[0]):
+        compose_cfg([override])
+
+
+def test_typo_in_a_key_fails_at_composition():
+    with pytest.raises(ConfigCompositionException, match="n_iters"):
+        compose_cfg(["n_iters=3"])
