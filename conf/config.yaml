@@ -11,7 +11,7 @@ seed: 0
 resume: false        # continue a run dir from its last completed iteration
 eval_initial: false  # also score the D_init model, as iteration 0
 progress: true       # tqdm bar over iterations
-torch_threads: null  # e.g. 1 per job in parallel sweeps
+torch_threads: 1     # intra-op threads; the GP matrices are small (see README, Speed)
 
 hydra:
   run:

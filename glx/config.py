@@ -49,7 +49,7 @@ class GlxConfig:
     resume: bool = False
     eval_initial: bool = False
     progress: bool = True
-    torch_threads: int | None = None
+    torch_threads: int | None = 1
 
 
 def register() -> None:
