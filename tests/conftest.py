@@ -6,12 +6,14 @@ import os
 from pathlib import Path
 
 import pytest
+import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
 import glx  # noqa: F401  (registers the typed config schema)
 
 os.environ.setdefault("MUJOCO_GL", "disable")
+torch.set_num_threads(1)  # glx's run default: the GP matrices are too small to thread
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
 # A loop small enough for a test: 8 actions per iteration, every method's

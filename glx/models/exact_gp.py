@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import warnings
 from collections.abc import Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -10,6 +11,7 @@ from pathlib import Path
 
 import gpytorch
 import torch
+from botorch.exceptions.warnings import OptimizationWarning
 from botorch.fit import fit_gpytorch_mll
 from gpytorch.constraints import Interval
 from gpytorch.kernels import RBFKernel, ScaleKernel
@@ -228,8 +230,14 @@ class ExactGPModel(DynamicsModel):
         gp.covar_module.outputscale = torch.ones(m, dtype=DTYPE)
         likelihood.noise = torch.full((m, 1), 1e-4, dtype=DTYPE).clamp(*self.noise_bounds)
         mll = ExactMarginalLogLikelihood(likelihood, gp)
-        with exact_settings():
+        with exact_settings(), warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", OptimizationWarning)
             fit_gpytorch_mll(mll, optimizer_kwargs={"options": {"maxiter": self.fit_maxiter}})
+        for w in caught:  # L-BFGS-B line-search stops are common and harmless here
+            if issubclass(w.category, OptimizationWarning):
+                log.debug("hyperparameter fit (N=%d): %s", len(f), w.message)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         self._data = (f, u, f_next)
         self._gp = gp
         self._set_hyperparameters(

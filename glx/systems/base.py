@@ -157,8 +157,13 @@ class System(ABC):
         """Fixed lower/upper bounds of the GP state over the evaluation box.
 
         Used to normalise GP inputs with bounds that do not move as data grow.
-        Computed from the box corners and a dense sample of the box.
+        Computed once, from the box corners and a dense sample of the box.
         """
+        if getattr(self, "_feature_bounds", None) is None:
+            self._feature_bounds = self._compute_feature_bounds()
+        return self._feature_bounds
+
+    def _compute_feature_bounds(self) -> tuple[Tensor, Tensor]:
         gen = torch.Generator().manual_seed(0)
         q = self.box_low + (self.box_high - self.box_low) * torch.rand(
             4096, len(self.box_names), generator=gen, dtype=DTYPE)
