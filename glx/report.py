@@ -38,8 +38,11 @@ def collect(root: str | Path) -> dict[str, list[list[dict[str, Any]]]]:
     """``{group: [records of run 1, records of run 2, ...]}`` for all runs under ``root``."""
     groups: dict[str, list[list[dict[str, Any]]]] = defaultdict(list)
     for metrics in sorted(Path(root).rglob("metrics.jsonl")):
-        cfg_path = metrics.parent / ".hydra" / "config.yaml"
-        if not cfg_path.exists():
+        # written by run() itself; Hydra's copy for runs made before that
+        cfg_path = next((p for p in (metrics.parent / "config.yaml",
+                                     metrics.parent / ".hydra" / "config.yaml") if p.exists()),
+                        None)
+        if cfg_path is None:
             continue
         records = read_metrics(metrics)
         if records:
@@ -127,7 +130,7 @@ def main(argv: list[str] | None = None) -> None:
     out.mkdir(parents=True, exist_ok=True)
     groups = collect(args.sweep_dir)
     if not groups:
-        parser.error(f"no runs (metrics.jsonl + .hydra/config.yaml) under {args.sweep_dir}")
+        parser.error(f"no runs (metrics.jsonl + config.yaml) under {args.sweep_dir}")
     summary = summarise(groups)
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     table = markdown(summary)

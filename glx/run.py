@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from hydra.errors import InstantiationException
 from hydra.utils import instantiate
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from torch import Tensor
 from tqdm import tqdm
 
@@ -163,6 +163,7 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
     if cfg.get("torch_threads"):
         torch.set_num_threads(int(cfg.torch_threads))
     system, model, method, evaluator = build(cfg)
+    OmegaConf.save(cfg, out / "config.yaml", resolve=True)
     init_seed, method_seed = _seeds(int(cfg.seed))
     method_gen = torch.Generator().manual_seed(method_seed)
     data = _Data(system.d_x, system.d_u)
@@ -179,6 +180,8 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
         logger.metrics_path.write_text("".join(json.dumps(r) + "\n" for r in records))
         log.info("resuming %s after iteration %d", out, start - 1)
     else:
+        if cfg.get("resume", False):
+            log.info("resume=true but %s has no checkpoint: starting afresh", out)
         # D_init: one random rollout from x0, shared by all methods of a seed.
         init_gen = torch.Generator().manual_seed(init_seed)
         actions = system.sample_actions(int(cfg.rollout_length), init_gen)
@@ -211,6 +214,7 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
         if proposal.target is not None:
             plan_info.update(_target_info(system, proposal.target, states, scale))
         data.append(states, actions, i)
+        data.save_npz(out / "data.npz")  # collected data survive a failure below
         with _timer(times, "fit"):
             _fit(model, system, data)
         with _timer(times, "evaluate"):
@@ -222,7 +226,6 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
                   "peak_rss_mb": _peak_rss_mb()}
         records.append(record)
         logger.log(record)
-        data.save_npz(out / "data.npz")
         model.save(out / "model.pt")
         torch.save({"iteration": i, "data": data.state(),
                     "method_generator": method_gen.get_state()}, ckpt_path)
