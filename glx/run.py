@@ -229,7 +229,7 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
         model.save(out / "model.pt")
         torch.save({"iteration": i, "data": data.state(),
                     "method_generator": method_gen.get_state()}, ckpt_path)
-        log.info("iter %d/%d n=%d onestep_rmse=%s longterm_rmse=%s explore=%.4f "
+        log.info("iter %d/%d n=%d onestep_rmse=%s longterm_rmse=%s explore=%.3g "
                  "entropy=%.2f plan=%.1fs fit=%.1fs", i, n_iter, len(data.u),
                  _fmt(metrics["onestep_rmse"]), _fmt(metrics["longterm_rmse"]),
                  metrics["exploration_ratio"], entropy, times.get("plan", 0.0),
