@@ -23,7 +23,7 @@ import gpytorch  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from glx.models import ExactGPModel  # noqa: E402
+from glx.models import ExactGPModel, model_kwargs  # noqa: E402
 from glx.models.exact_gp import exact_settings  # noqa: E402
 from glx.systems import CartPole, Reacher2  # noqa: E402
 
@@ -43,9 +43,7 @@ def fitted_cartpole_gp(n: int) -> tuple[CartPole, ExactGPModel]:
     gen = torch.Generator().manual_seed(0)
     actions = sys.sample_actions(n, gen)
     f = sys.features(sys.rollout(actions))
-    lo, hi = sys.feature_bounds()
-    model = ExactGPModel(input_low=torch.cat([lo, sys.u_min]),
-                         input_high=torch.cat([hi, sys.u_max]), d_f=5)
+    model = ExactGPModel(**model_kwargs(sys))
     model.fit(f[:-1], actions, f[1:])
     return sys, model
 
@@ -88,13 +86,11 @@ def bench_threads(repeats: int) -> list[str]:
     gen = torch.Generator().manual_seed(0)
     actions = sys.sample_actions(244, gen)
     f = sys.features(sys.rollout(actions))
-    lo, hi = sys.feature_bounds()
     out = ["## Hyperparameter fit, reacher2, N = 244 (4 rollouts), 100 L-BFGS-B iterations"]
     times = {}
     for threads in (1, 2):
         torch.set_num_threads(threads)
-        model = ExactGPModel(input_low=torch.cat([lo, sys.u_min]),
-                             input_high=torch.cat([hi, sys.u_max]), d_f=6, fit_maxiter=100)
+        model = ExactGPModel(**model_kwargs(sys), fit_maxiter=100)
         times[threads] = median_time(lambda m=model: m.fit(f[:-1], actions, f[1:]),
                                      max(3, repeats // 2))
         out.append(f"- {threads} thread(s): {times[threads]:.2f} s")

@@ -21,7 +21,7 @@ from tqdm import tqdm
 from glx.evaluation import Evaluator, gaussian_entropy
 from glx.logging import RunLogger, read_metrics
 from glx.methods.base import Method
-from glx.models.base import DynamicsModel
+from glx.models.base import DynamicsModel, model_kwargs
 from glx.systems.base import DTYPE, System
 
 log = logging.getLogger(__name__)
@@ -60,12 +60,7 @@ def build(cfg: DictConfig) -> tuple[System, DynamicsModel, Method, Evaluator]:
         if int(cfg[key]) < 1:
             raise ValueError(f"{key} must be a positive integer, got {cfg[key]}")
     system: System = _make(cfg, "system")
-    lo, hi = system.feature_bounds()
-    invariant = [system.feature_names.index(n) for n in system.invariant_features]
-    model: DynamicsModel = _make(
-        cfg, "model", input_low=torch.cat([lo, system.u_min]).tolist(),
-        input_high=torch.cat([hi, system.u_max]).tolist(), d_f=system.d_f,
-        invariant_dims=invariant)
+    model: DynamicsModel = _make(cfg, "model", **model_kwargs(system))
     planner = _make(cfg, "planner") if "planner" in cfg else None
     method: Method = _make(cfg, "method", planner=planner)
     if method.n_actions != int(cfg.rollout_length):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from glx.models import ExactGPModel, ExactPredictor, load_model
+from glx.models import ExactGPModel, ExactPredictor, load_model, model_kwargs
 from glx.systems import CartPole
 
 D = torch.float64
@@ -21,10 +21,7 @@ def _data(n=80, seed=0):
 
 
 def _model(sys, **kw):
-    lo, hi = sys.feature_bounds()
-    return ExactGPModel(input_low=torch.cat([lo, sys.u_min]),
-                        input_high=torch.cat([hi, sys.u_max]), d_f=sys.d_f,
-                        invariant_dims=[0], **kw)
+    return ExactGPModel(**model_kwargs(sys), **kw)
 
 
 def test_predictor_matches_hand_computed_posterior():

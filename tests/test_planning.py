@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from glx.models import ExactGPModel
+from glx.models import ExactGPModel, model_kwargs
 from glx.planning import (
     LbfgsbPlanner,
     mean_rollout,
@@ -60,9 +60,7 @@ def _gp(n=60):
     gen = torch.Generator().manual_seed(0)
     actions = sys.sample_actions(n, gen)
     f = sys.features(sys.rollout(actions))
-    lo, hi = sys.feature_bounds()
-    model = ExactGPModel(input_low=torch.cat([lo, sys.u_min]),
-                         input_high=torch.cat([hi, sys.u_max]), d_f=5, fit_maxiter=80)
+    model = ExactGPModel(**model_kwargs(sys), fit_maxiter=80)
     model.fit(f[:-1], actions, f[1:])
     return sys, model, f
 

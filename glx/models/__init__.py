@@ -1,6 +1,6 @@
 """GP dynamics models: fit by exact marginal likelihood, fast exact prediction."""
 
-from glx.models.base import DynamicsModel
+from glx.models.base import DynamicsModel, model_kwargs
 from glx.models.exact_gp import ExactGPModel, ExactPredictor, load_model
 
-__all__ = ["DynamicsModel", "ExactGPModel", "ExactPredictor", "load_model"]
+__all__ = ["DynamicsModel", "model_kwargs", "ExactGPModel", "ExactPredictor", "load_model"]

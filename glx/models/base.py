@@ -5,6 +5,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from pathlib import Path
 
+import torch
 from torch import Tensor
 
 
@@ -46,3 +47,17 @@ class DynamicsModel(ABC):
     @abstractmethod
     def n_train(self) -> int:
         """Number of training transitions of the last fit."""
+
+
+def model_kwargs(system) -> dict:
+    """The sizes a model learns only from its system, as constructor keywords.
+
+    ``input_low``/``input_high``: fixed bounds of the GP input ``(GP state, action)``;
+    ``d_f``: GP-state size; ``invariant_dims``: indices of the system's invariant
+    GP-state dimensions. Passed by ``run.build`` to ``instantiate(cfg.model, ...)``.
+    """
+    lo, hi = system.feature_bounds()
+    return {"input_low": torch.cat([lo, system.u_min]).tolist(),
+            "input_high": torch.cat([hi, system.u_max]).tolist(), "d_f": system.d_f,
+            "invariant_dims": [system.feature_names.index(n)
+                               for n in system.invariant_features]}
