@@ -38,7 +38,11 @@ def test_method_returns_the_per_iteration_actions_within_bounds(small_cfg, metho
     assert bool((proposal.actions <= system.u_max).all())
     if method in ("sepa", "glob", "iglob"):
         assert proposal.target is not None and _inside_box(system, proposal.target)
-    assert all(isinstance(v, float) for v in proposal.info.values())
+    assert all(isinstance(v, float | list) for v in proposal.info.values())
+    for key, value in proposal.info.items():
+        if key.endswith("/fvals"):
+            assert len(value) == cfg.planner.restarts
+            assert min(value) == pytest.approx(proposal.info[key[:-1]])
 
 
 @pytest.mark.parametrize("method", ["glob", "iglob", "sepa"])

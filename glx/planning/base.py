@@ -32,9 +32,11 @@ class PlanResult:
     converged: Tensor
     runtime: float
 
-    def summary(self, prefix: str) -> dict[str, float]:
-        """Scalars to log: ``{prefix}/fval``, ``/iterations``, ``/time``, ..."""
+    def summary(self, prefix: str) -> dict[str, float | list[float]]:
+        """What to log: ``{prefix}/fval``, ``/iterations``, ``/time``, ... and the
+        per-restart values ``/fvals`` (a list: kept in ``metrics.jsonl`` only)."""
         return {f"{prefix}/fval": self.fval,
+                f"{prefix}/fvals": self.fvals.tolist(),
                 f"{prefix}/fval_worst": float(self.fvals.max()),
                 f"{prefix}/iterations": float(self.iterations.float().mean()),
                 f"{prefix}/converged": float(self.converged.float().mean()),
