@@ -130,7 +130,11 @@ def _planned_trajectory(model: DynamicsModel, system: System, actions: Tensor) -
 
 
 def _target_info(system: System, target: Tensor, states: Tensor, scale: Tensor) -> dict:
-    """Where the target is and how close the executed trajectory came to it."""
+    """Where the target is and how close the executed trajectory came to it.
+
+    The distance is Euclidean in GP-state coordinates divided by ``scale`` (half the
+    range over the evaluation box); dimensions with ``scale = inf`` do not count.
+    """
     q = system.to_box(target)
     width = system.box_high - system.box_low
     on_boundary = ((q - system.box_low).abs() < 1e-6 * width) | (
@@ -186,6 +190,7 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
         _fit(model, system, data)
     lo, hi = system.feature_bounds()
     scale = (hi - lo) / 2
+    scale[list(model.ignored_inputs)] = float("inf")  # the target says nothing there
     if not resume and cfg.get("eval_initial", False):
         record = {"iteration": 0, "n_samples": len(data.u), **evaluator(model, data.visited()),
                   "time": dict(fit_time), "peak_rss_mb": _peak_rss_mb()}

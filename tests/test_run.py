@@ -115,3 +115,18 @@ def test_report_aggregates_runs(small_cfg, tmp_path):
     assert mean == pytest.approx(sum(finals) / 2) and std >= 0
     assert (tmp_path / "report" / "onestep_rmse.png").stat().st_size > 0
     assert "CartPole/IGlob" in (tmp_path / "report" / "summary.md").read_text()
+
+
+def test_target_distance_ignores_dimensions_the_model_ignores(small_cfg, tmp_path):
+    records = run(small_cfg("method=sepa", "n_iter=1", "model.drop_invariant=true"),
+                  output_dir=tmp_path)
+    plan = records[0]["plan"]
+    data = np.load(tmp_path / "data.npz")
+    states = torch.from_numpy(np.concatenate([data["x"][8:9], data["x_next"][8:]]))
+    from glx.systems import CartPole
+    sys_ = CartPole()
+    target = sys_.from_box(torch.tensor([plan["target"][n] for n in sys_.box_names]))
+    lo, hi = sys_.feature_bounds()
+    diff = (sys_.features(states) - sys_.features(target)) / ((hi - lo) / 2)
+    expected = diff[:, 1:].norm(dim=-1).min()  # y (index 0) left out
+    assert plan["target_closest_distance"] == pytest.approx(float(expected))
