@@ -61,10 +61,16 @@ def test_fast_predictor_matches_gpytorch_posterior(target):
                                     sys.sample_actions(300, gen)))]:
         model = _model(sys, target=target, noise_bounds=(floor, 0.1))
         model.fit(f, u, f_next)
-        mean, var = model.predictor(model._inputs(fq, uq))
-        ref_mean, ref_var = model.reference_posterior(fq, uq)
-        torch.testing.assert_close(mean, ref_mean, rtol=0, atol=1e-8)
-        torch.testing.assert_close(var, ref_var, rtol=0, atol=1e-8)
+        mean, var = model.predictor(torch.cat([fq, uq], -1))
+        ref_mean, ref_var = model.reference_posterior(fq, uq)  # in the GP's scaled units
+        s = model.y_scale
+        torch.testing.assert_close(mean / s, ref_mean, rtol=0, atol=1e-8)
+        torch.testing.assert_close(var / s**2, ref_var, rtol=0, atol=1e-8)
+        # predict() = latent mean (+ f for delta targets), latent + noise variance
+        m2, v2 = model.predict(fq, uq)
+        base = fq if target == "delta" else 0
+        torch.testing.assert_close(m2, base + ref_mean * s, rtol=0, atol=1e-7)
+        torch.testing.assert_close(v2, (ref_var + model.noise) * s**2, rtol=0, atol=1e-8)
 
 
 def test_predict_units_and_training_fit():

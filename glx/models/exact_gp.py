@@ -73,25 +73,44 @@ class ExactPredictor:
     differentiable in the test inputs: GPyTorch's posterior re-enters its
     linear-operator machinery on every call, which is 10-20x slower for the
     thousands of sequential calls a shooting planner makes (STACK-NOTES.md).
+    Input and output scalings are folded into the cached factors, so a call
+    costs no extra normalisation.
 
-    Shapes: ``m`` outputs, ``N`` training points, ``d`` inputs.
+    Shapes: ``m`` outputs, ``N`` training points, ``D`` inputs.
     """
 
-    x_scaled: Tensor  # m x N x d, centred
-    center: Tensor  # m x 1 x d
+    x_scaled: Tensor  # m x N x D, centred
+    center: Tensor  # m x 1 x D
     x_sq: Tensor  # m x N
-    inv_lengthscale: Tensor  # m x d
+    weight: Tensor  # m x D: input_scale / lengthscale
     outputscale: Tensor  # m
-    noise: Tensor  # m
-    alpha: Tensor  # m x N
+    alpha: Tensor  # m x N, times output_scale
     chol_inv_t: Tensor  # m x N x N, L^{-T}
+    var_scale: Tensor  # m: output_scale^2
+    noise_var: Tensor  # m: noise variance in output units
 
     @classmethod
     def build(cls, x: Tensor, y: Tensor, lengthscale: Tensor, outputscale: Tensor,
-              noise: Tensor) -> ExactPredictor:
-        """Factorise once. ``x``: `N x d`, ``y``: `m x N`, ``lengthscale``: `m x d`."""
-        inv_l = 1.0 / lengthscale
-        xs = x[None] * inv_l[:, None, :]
+              noise: Tensor, *, input_scale: Tensor | None = None,
+              output_scale: Tensor | None = None) -> ExactPredictor:
+        """Factorise once.
+
+        Args:
+            x: training inputs, `N x D`.
+            y: training targets in the GP's units, `m x N`.
+            lengthscale: `m x D`, in units of ``x * input_scale``; ``inf`` for an
+                input the GP does not use.
+            outputscale, noise: signal and noise variances in the GP's units, `m`.
+            input_scale: the GP sees ``x * input_scale`` (plus a shift, which an
+                SE kernel does not feel), `D`; default 1.
+            output_scale: predictions are ``output_scale`` times the GP's, `m`;
+                default 1.
+        """
+        m = y.shape[0]
+        ones = torch.ones((), dtype=x.dtype)
+        weight = (input_scale if input_scale is not None else ones) / lengthscale
+        out = output_scale if output_scale is not None else ones.expand(m)
+        xs = x[None] * weight[:, None, :]
         # Centring before the |a|^2 + |b|^2 - 2ab expansion limits cancellation.
         center = xs.mean(dim=1, keepdim=True)
         xs = xs - center
@@ -103,7 +122,8 @@ class ExactPredictor:
         alpha = torch.cholesky_solve(y[..., None], chol)[..., 0]
         eye = torch.eye(n, dtype=x.dtype).expand_as(chol)
         chol_inv = torch.linalg.solve_triangular(chol, eye, upper=False)
-        return cls(xs, center, x_sq, inv_l, outputscale, noise, alpha, chol_inv.transpose(-1, -2))
+        return cls(xs, center, x_sq, weight, outputscale, alpha * out[:, None],
+                   chol_inv.transpose(-1, -2), out**2, noise * out**2)
 
     @staticmethod
     def _kernel(a: Tensor, b: Tensor, a_sq: Tensor, b_sq: Tensor, outputscale: Tensor):
@@ -111,13 +131,16 @@ class ExactPredictor:
         return outputscale[:, None, None] * torch.exp(-0.5 * sq.clamp_min(0.0))
 
     def __call__(self, z: Tensor) -> tuple[Tensor, Tensor]:
-        """Latent mean and variance at ``z`` (`B x d`), each `B x m`."""
-        zs = z[None] * self.inv_lengthscale[:, None, :] - self.center  # m x B x d
+        """Latent mean and variance at inputs ``z`` (`B x D`), each `B x m`, in output units.
+
+        Add ``noise_var`` for the variance of an observation.
+        """
+        zs = z[None] * self.weight[:, None, :] - self.center  # m x B x D
         k = self._kernel(zs, self.x_scaled, (zs**2).sum(-1), self.x_sq, self.outputscale)
         mean = (k @ self.alpha[..., None])[..., 0]
         v = k @ self.chol_inv_t  # m x B x N
         var = (self.outputscale[:, None] - (v**2).sum(-1)).clamp_min(0.0)
-        return mean.transpose(0, 1), var.transpose(0, 1)
+        return mean.transpose(0, 1), var.transpose(0, 1) * self.var_scale
 
 
 class ExactGPModel(DynamicsModel):
@@ -250,19 +273,25 @@ class ExactGPModel(DynamicsModel):
         f, u, f_next = self._data
         y = (self._targets(f, f_next) / self.y_scale).T
         self.lengthscale, self.outputscale, self.noise = lengthscale, outputscale, noise
-        self.predictor = ExactPredictor.build(self._inputs(f, u), y, lengthscale,
-                                              outputscale, noise)
+        # The predictor takes raw (f, u): the [-1, 1] scaling and the dropped inputs
+        # (infinite length-scale) are folded into its factors.
+        full = torch.full((len(outputscale), self.input_low.numel()), float("inf"), dtype=DTYPE)
+        full[:, self.input_idx] = lengthscale
+        self.predictor = ExactPredictor.build(
+            torch.cat([f, u], -1), y, full, outputscale, noise,
+            input_scale=2 / (self.input_high - self.input_low), output_scale=self.y_scale)
+        self._delta = self.delta_mask.to(DTYPE) if bool(self.delta_mask.any()) else None
 
     # --------------------------------------------------------------- predict
     def predict(self, f: Tensor, u: Tensor) -> tuple[Tensor, Tensor]:
         if self.predictor is None:
             raise RuntimeError("ExactGPModel.predict called before fit")
         shape = f.shape[:-1]
-        f2, u2 = f.reshape(-1, f.shape[-1]), u.reshape(-1, u.shape[-1])
-        mean, var = self.predictor(self._inputs(f2, u2))
-        mean = mean * self.y_scale
-        mean = torch.where(self.delta_mask, f2 + mean, mean)
-        var = (var + self.noise) * self.y_scale**2
+        f2 = f.reshape(-1, f.shape[-1])
+        mean, var = self.predictor(torch.cat([f2, u.reshape(-1, u.shape[-1])], -1))
+        if self._delta is not None:
+            mean = mean + f2 * self._delta
+        var = var + self.predictor.noise_var
         return mean.reshape(*shape, -1), var.reshape(*shape, -1)
 
     def hyperparameters(self) -> dict[str, list]:
