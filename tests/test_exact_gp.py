@@ -135,3 +135,35 @@ def test_bad_model_options(kw, match):
     with pytest.raises(ValueError, match=match):
         _model(sys, **kw)
 
+
+
+def test_a_failed_fit_keeps_the_run_alive(monkeypatch, caplog):
+    from botorch.exceptions.errors import ModelFittingError
+
+    import glx.models.exact_gp as eg
+
+    def fail(*args, **kwargs):
+        raise ModelFittingError("All attempts to fit the model have failed.")
+
+    monkeypatch.setattr(eg, "fit_gpytorch_mll", fail)
+    sys, f, u, f_next = _data(30)
+    model = _model(sys)
+    with caplog.at_level("WARNING"):
+        model.fit(f, u, f_next)
+    assert "failed" in caplog.text
+    mean, var = model.predict(f, u)
+    assert torch.isfinite(mean).all() and torch.isfinite(var).all()
+    torch.testing.assert_close(model.outputscale, torch.ones(5, dtype=D))  # initial values
+
+
+def test_line_search_stops_count_as_a_finished_fit():
+    import warnings
+
+    from botorch.exceptions.warnings import OptimizationWarning
+
+    from glx.models.exact_gp import _resolve_optimizer_warning
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        warnings.warn("ABNORMAL_TERMINATION_IN_LNSRCH", OptimizationWarning, stacklevel=1)
+        warnings.warn("something else", UserWarning, stacklevel=1)
+    assert [_resolve_optimizer_warning(w) for w in caught] == [True, False]

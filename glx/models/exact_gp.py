@@ -11,6 +11,7 @@ from pathlib import Path
 
 import gpytorch
 import torch
+from botorch.exceptions.errors import ModelFittingError
 from botorch.exceptions.warnings import OptimizationWarning
 from botorch.fit import fit_gpytorch_mll
 from gpytorch.constraints import Interval
@@ -25,6 +26,19 @@ from glx.models.base import DynamicsModel
 log = logging.getLogger(__name__)
 DTYPE = torch.float64
 TARGETS = ("next", "delta")
+
+
+def _resolve_optimizer_warning(w: warnings.WarningMessage) -> bool:
+    """Accept L-BFGS-B's stops (iteration limit, line search) as a finished fit.
+
+    botorch otherwise treats a line-search stop as a failed attempt and restarts
+    from the same point up to five times (we use no priors to resample); near an
+    optimum with parameters at their bounds such stops are routine.
+    """
+    if issubclass(w.category, OptimizationWarning):
+        log.debug("hyperparameter fit: %s", w.message)
+        return True
+    return False
 
 
 @contextmanager
@@ -253,14 +267,13 @@ class ExactGPModel(DynamicsModel):
         gp.covar_module.outputscale = torch.ones(m, dtype=DTYPE)
         likelihood.noise = torch.full((m, 1), 1e-4, dtype=DTYPE).clamp(*self.noise_bounds)
         mll = ExactMarginalLogLikelihood(likelihood, gp)
-        with exact_settings(), warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", OptimizationWarning)
-            fit_gpytorch_mll(mll, optimizer_kwargs={"options": {"maxiter": self.fit_maxiter}})
-        for w in caught:  # L-BFGS-B line-search stops are common and harmless here
-            if issubclass(w.category, OptimizationWarning):
-                log.debug("hyperparameter fit (N=%d): %s", len(f), w.message)
-            else:
-                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        with exact_settings():
+            try:
+                fit_gpytorch_mll(mll, warning_handler=_resolve_optimizer_warning,
+                                 optimizer_kwargs={"options": {"maxiter": self.fit_maxiter}})
+            except ModelFittingError as err:  # keep the run alive, loudly
+                log.warning("hyperparameter fit on N=%d failed (%s); keeping the initial "
+                            "hyperparameters for this iteration", len(f), err)
         self._data = (f, u, f_next)
         self._gp = gp
         self._set_hyperparameters(
