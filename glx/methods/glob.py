@@ -5,24 +5,18 @@ from __future__ import annotations
 import torch
 
 from glx.methods.base import Proposal
-from glx.methods.planned import PlannedMethod, Weight, _check_horizon
+from glx.methods.planned import GlobalLocalMethod
 from glx.models.base import DynamicsModel
-from glx.planning.base import Planner
 from glx.planning.objectives import mean_rollout
 from glx.systems.base import System
 
 
-class Glob(PlannedMethod):
+class Glob(GlobalLocalMethod):
     """Algorithm 1: ``z*`` by eq. 12, steer ``M`` steps (eq. 14), ``x_{M+1}`` by eq. 15,
     then explore ``T`` steps (eq. 16).
 
     Executes ``M + 1 + T`` actions: ``u_0..u_{M-1}, u*, u_{M+1}..u_{M+T}``.
     """
-
-    def __init__(self, *, M: int, T: int, planner: Planner, Q: Weight = 1.0,
-                 R: Weight = 0.01, Q_T: Weight = 10.0) -> None:
-        super().__init__(planner=planner, Q=Q, R=R, Q_T=Q_T)
-        self.M, self.T = _check_horizon("M", M), _check_horizon("T", T)
 
     @property
     def n_actions(self) -> int:

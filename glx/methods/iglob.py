@@ -5,23 +5,17 @@ from __future__ import annotations
 import torch
 
 from glx.methods.base import Proposal
-from glx.methods.planned import PlannedMethod, Weight, _check_horizon
+from glx.methods.planned import GlobalLocalMethod
 from glx.models.base import DynamicsModel
-from glx.planning.base import Planner
 from glx.systems.base import System
 
 
-class IGlob(PlannedMethod):
+class IGlob(GlobalLocalMethod):
     """Algorithm 2: ``(x̄0, ū_0..ū_{T-1})`` by eq. 17, then steer to ``x̄0`` in ``M``
     steps (eq. 18).
 
     Executes ``M + T`` actions: ``u_0..u_{M-1}, ū_0..ū_{T-1}``.
     """
-
-    def __init__(self, *, M: int, T: int, planner: Planner, Q: Weight = 1.0,
-                 R: Weight = 0.01, Q_T: Weight = 10.0) -> None:
-        super().__init__(planner=planner, Q=Q, R=R, Q_T=Q_T)
-        self.M, self.T = _check_horizon("M", M), _check_horizon("T", T)
 
     @property
     def n_actions(self) -> int:

@@ -136,3 +136,15 @@ class PlannedMethod(Method):
         zero = torch.zeros(1, lower.numel(), dtype=torch.float64)
         res = self.planner.minimize(objective, lower, upper, gen, initial=zero)
         return res.x.reshape(M, -1), res
+
+
+class GlobalLocalMethod(PlannedMethod):
+    """Global search, ``M`` steering steps and ``T`` local exploration steps (§III.B-C).
+
+    The common shape of Glob (Algorithm 1) and iGlob (Algorithm 2).
+    """
+
+    def __init__(self, *, M: int, T: int, planner: Planner, Q: Weight = 1.0,
+                 R: Weight = 0.01, Q_T: Weight = 10.0) -> None:
+        super().__init__(planner=planner, Q=Q, R=R, Q_T=Q_T)
+        self.M, self.T = _check_horizon("M", M), _check_horizon("T", T)
