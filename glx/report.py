@@ -89,22 +89,22 @@ def plot(groups: dict[str, list[list[dict[str, Any]]]], out: Path) -> list[Path]
     import matplotlib.pyplot as plt
 
     paths = []
+    flat = {key: [{r["iteration"]: flatten(r) for r in records} for records in runs]
+            for key, runs in groups.items()}
+    all_tags = {t for runs in flat.values() for run in runs for rec in run.values() for t in rec}
     for family in (*FAMILIES, "exploration_ratio", "entropy_sum"):
-        per_group = {}
-        for key, runs in groups.items():
-            flat = [[flatten(r) for r in records] for records in runs]
-            tags = sorted(t for t in flat[0][0] if t == family or t.startswith(family + "/"))
-            per_group[key] = (flat, tags)
-        tags = next(iter(per_group.values()))[1] if per_group else []
+        tags = sorted(t for t in all_tags if t == family or t.startswith(family + "/"))
         if not tags:
             continue
         fig, axes = plt.subplots(1, len(tags), figsize=(3.2 * len(tags), 2.8), squeeze=False)
         for ax, tag in zip(axes[0], tags, strict=True):
-            for key, (flat, _) in sorted(per_group.items()):
-                n = min(len(f) for f in flat)
-                its = [flat[0][k]["iteration"] for k in range(n)]
-                vals = [[f[k][tag] for f in flat] for k in range(n)]
-                ms = [_mean_std(v) for v in vals]
+            for key, runs in sorted(flat.items()):
+                # iterations every run of the group has, matched by number
+                its = sorted(set.intersection(*(set(i for i, rec in run.items() if tag in rec)
+                                                for run in runs)))
+                if not its:
+                    continue
+                ms = [_mean_std([run[i][tag] for run in runs]) for i in its]
                 ax.errorbar(its, [m for m, _ in ms], yerr=[s for _, s in ms], label=key,
                             capsize=2, marker="o", ms=3)
             ax.set_title(tag, fontsize=9)

@@ -175,7 +175,7 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
         data.load(ckpt["data"])
         method_gen.set_state(ckpt["method_generator"])
         start = int(ckpt["iteration"]) + 1
-        records = read_metrics(logger.metrics_path)[: start - 1]
+        records = [r for r in read_metrics(logger.metrics_path) if r["iteration"] < start]
         logger.metrics_path.write_text("".join(json.dumps(r) + "\n" for r in records))
         log.info("resuming %s after iteration %d", out, start - 1)
     else:
@@ -185,6 +185,7 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
         init_gen = torch.Generator().manual_seed(init_seed)
         actions = system.sample_actions(int(cfg.rollout_length), init_gen)
         data.append(system.rollout(actions), actions, 0)
+        data.save_npz(out / "data.npz")
     fit_time: dict[str, float] = {}
     with _timer(fit_time, "fit"):
         _fit(model, system, data)
@@ -196,6 +197,7 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
                   "time": dict(fit_time), "peak_rss_mb": _peak_rss_mb()}
         records.append(record)
         logger.log(record)
+        fit_time = {}  # already reported by iteration 0
 
     n_iter = int(cfg.n_iter)
     bar = tqdm(range(start, n_iter + 1), desc=type(method).__name__, unit="iter",
@@ -204,6 +206,10 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
         times = dict(fit_time) if i == start else {}
         with _timer(times, "plan"):
             proposal = method.propose(model, system, method_gen)
+        if proposal.actions.shape != (method.n_actions, system.d_u):
+            raise RuntimeError(f"{type(method).__name__} proposed actions of shape "
+                               f"{tuple(proposal.actions.shape)}, expected "
+                               f"({method.n_actions}, {system.d_u})")
         actions = system.clip(proposal.actions)
         with _timer(times, "execute"):
             states = system.rollout(actions)

@@ -70,3 +70,62 @@ def test_horizons_are_overridable(small_cfg):
     cfg = small_cfg("method=iglob", "method.M=6", "method.T=2")
     meth = instantiate(cfg.method, planner=instantiate(cfg.planner))
     assert (meth.M, meth.T) == (6, 2)
+
+
+class _RecordingPlanner:
+    """Returns a fixed random point of the box and records every problem it was given."""
+
+    def __init__(self):
+        self.calls = []
+
+    def minimize(self, objective, lower, upper, generator, initial=None):
+        from glx.planning.base import PlanResult
+        x = lower + (upper - lower) * torch.rand(lower.numel(), generator=generator,
+                                                 dtype=torch.float64)
+        self.calls.append((objective, x))
+        fval = float(objective(x[None])[0])
+        return PlanResult(x=x, fval=fval, fvals=torch.tensor([fval]),
+                          iterations=torch.tensor([0]), converged=torch.tensor([True]),
+                          runtime=0.0)
+
+
+def test_sepa_and_glob_apply_u_star_after_steering_and_glob_explores_from_x_m1(small_cfg):
+    from glx.methods import Glob, Sepa
+    from glx.planning import mean_rollout, trajectory_entropy
+    _, system, model, _, gen = _fitted(small_cfg, "random")
+    nb = len(system.box_names)
+    for cls, kwargs in ((Sepa, {"M": 7}), (Glob, {"M": 4, "T": 3})):
+        planner = _RecordingPlanner()
+        proposal = cls(planner=planner, **kwargs).propose(model, system, gen)
+        (_, point), (_, steer) = planner.calls[:2]
+        u_star = point[nb:]
+        M = kwargs["M"]
+        torch.testing.assert_close(proposal.actions[:M], steer.reshape(M, -1))
+        torch.testing.assert_close(proposal.actions[M], u_star)
+        torch.testing.assert_close(proposal.target, system.from_box(point[:nb]))
+        if cls is Glob:
+            local_objective, local = planner.calls[2]
+            torch.testing.assert_close(proposal.actions[M + 1:], local.reshape(3, -1))
+            states, _ = mean_rollout(model, system.features(system.x0)[None],
+                                     proposal.actions[None, :M + 1])
+            expected = -trajectory_entropy(model, states[:, -1], local.reshape(1, 3, -1))
+            torch.testing.assert_close(local_objective(local[None]), expected)
+
+
+def test_iglob_steers_to_the_start_of_its_informative_trajectory(small_cfg):
+    from glx.methods import IGlob
+    from glx.planning import reach_cost
+    _, system, model, _, gen = _fitted(small_cfg, "random")
+    nb = len(system.box_names)
+    planner = _RecordingPlanner()
+    method = IGlob(planner=planner, M=5, T=3)
+    proposal = method.propose(model, system, gen)
+    (_, traj), (steer_objective, steer) = planner.calls
+    x_bar = system.from_box(traj[:nb])
+    torch.testing.assert_close(proposal.target, x_bar)
+    torch.testing.assert_close(proposal.actions[:5], steer.reshape(5, -1))
+    torch.testing.assert_close(proposal.actions[5:], traj[nb:].reshape(3, -1))
+    q, r, qf = method.weights(system, model)
+    expected = reach_cost(model, system.features(system.x0)[None], steer.reshape(1, 5, -1),
+                          system.features(x_bar), q, r, qf)
+    torch.testing.assert_close(steer_objective(steer[None]), expected)

@@ -171,3 +171,8 @@ def test_mjcf_rejects_bad_models(tmp_path):
                                           ' ctrllimited="false"'))
     with pytest.raises(ValueError, match="ctrlrange"):
         MjcfSystem(xml_path=str(unlimited))
+    filtered = tmp_path / "filtered.xml"
+    filtered.write_text(PENDULUM.replace("<motor ", '<general dyntype="filter" dynprm="0.1" ')
+                        .replace('gear="1"/>', 'gear="1"/>'.replace("/>", "/>")))
+    with pytest.raises(ValueError, match="internal state"):
+        MjcfSystem(xml_path=str(filtered))

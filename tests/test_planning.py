@@ -114,3 +114,27 @@ def test_reach_cost_steers_a_gp_of_a_linear_system_to_a_target():
     for ut in res.x.reshape(M, 1):   # apply to the TRUE linear system
         xt = a @ xt + b @ ut
     assert float((xt - target).norm()) < 0.1
+
+
+def test_objective_values_match_hand_written_loops():
+    """Eqs. 14 and 16/17 written out step by step with model.predict."""
+    sys, model, f = _gp()
+    gen = torch.Generator().manual_seed(2)
+    f0 = f[5:7] + 0.05
+    acts = torch.rand(2, 6, 1, generator=gen, dtype=D) * 7 - 3.5
+    target = f[30] + 0.1
+    q = torch.tensor([1.0, 2.0, 3.0, 4.0, 5.0], dtype=D)
+    qf, r = 10 * q + 1, torch.tensor([0.3], dtype=D)
+    for b in range(2):
+        x, cost, entropy = f0[b:b + 1], 0.0, 0.0
+        for t in range(6):
+            cost += float(((x - target) ** 2 * q).sum() + (acts[b, t] ** 2 * r).sum())
+            mean, var = model.predict(x, acts[b, t][None])
+            entropy += float(0.5 * torch.log(2 * torch.pi * torch.e * var).sum())
+            x = mean
+        cost += float(((x - target) ** 2 * qf).sum())
+        got_cost = reach_cost(model, f0, acts, target, q, r, qf)[b]
+        got_entropy = trajectory_entropy(model, f0, acts)[b]
+        # batched vs single-row matmuls round differently (~1e-12)
+        assert float(got_cost) == pytest.approx(cost, rel=1e-9)
+        assert float(got_entropy) == pytest.approx(entropy, rel=1e-9)

@@ -62,13 +62,16 @@ def test_initial_data_are_shared_across_methods(small_cfg, tmp_path):
     assert not np.array_equal(a["u"][~init], b["u"][~init])
 
 
-def test_resume_continues_where_it_stopped(small_cfg, tmp_path):
-    full = run(small_cfg("method=random", "n_iter=3"), output_dir=tmp_path / "full")
-    run(small_cfg("method=random", "n_iter=2"), output_dir=tmp_path / "part")
-    resumed = run(small_cfg("method=random", "n_iter=3", "resume=true"),
+@pytest.mark.parametrize("eval_initial", [False, True])
+def test_resume_continues_where_it_stopped(small_cfg, tmp_path, eval_initial):
+    opt = f"eval_initial={eval_initial}"
+    full = run(small_cfg("method=random", "n_iter=3", opt), output_dir=tmp_path / "full")
+    run(small_cfg("method=random", "n_iter=2", opt), output_dir=tmp_path / "part")
+    resumed = run(small_cfg("method=random", "n_iter=3", "resume=true", opt),
                   output_dir=tmp_path / "part")
-    assert [r["iteration"] for r in resumed] == [1, 2, 3]
-    assert len(read_metrics(tmp_path / "part" / "metrics.jsonl")) == 3
+    expected = [0, 1, 2, 3] if eval_initial else [1, 2, 3]
+    assert [r["iteration"] for r in resumed] == expected
+    assert [r["iteration"] for r in read_metrics(tmp_path / "part" / "metrics.jsonl")] == expected
     for key in ("onestep_rmse", "exploration_ratio"):
         assert resumed[-1][key] == pytest.approx(full[-1][key], rel=1e-6)
 
@@ -130,3 +133,35 @@ def test_target_distance_ignores_dimensions_the_model_ignores(small_cfg, tmp_pat
     diff = (sys_.features(states) - sys_.features(target)) / ((hi - lo) / 2)
     expected = diff[:, 1:].norm(dim=-1).min()  # y (index 0) left out
     assert plan["target_closest_distance"] == pytest.approx(float(expected))
+
+
+def test_entropy_sum_is_eq26_under_the_model_that_planned(small_cfg, tmp_path):
+    """Iteration 1's entropy sum: eq. 26 along the executed rollout, D_init's model."""
+    from glx.evaluation import gaussian_entropy
+    from glx.systems import CartPole
+    cfg = small_cfg("method=random", "n_iter=1")
+    records = run(cfg, output_dir=tmp_path)
+    _, model, _, _ = build(cfg)
+    data = {k: torch.from_numpy(v) for k, v in np.load(tmp_path / "data.npz").items()}
+    sys_ = CartPole()
+    init, new = data["iteration"] == 0, data["iteration"] == 1
+    model.fit(sys_.features(data["x"][init]), data["u"][init],
+              sys_.features(data["x_next"][init]))
+    _, var = model.predict(sys_.features(data["x"][new]), data["u"][new])
+    expected = float(gaussian_entropy(var).sum())
+    assert records[0]["entropy_sum"] == pytest.approx(expected, rel=1e-9)
+    model.fit(sys_.features(data["x"]), data["u"], sys_.features(data["x_next"]))
+    _, var_after = model.predict(sys_.features(data["x"][new]), data["u"][new])
+    assert float(gaussian_entropy(var_after).sum()) < expected - 1.0  # refit model differs
+
+
+def test_a_method_returning_the_wrong_number_of_actions_is_stopped(small_cfg, tmp_path,
+                                                                   monkeypatch):
+    from glx.methods import Random
+    from glx.methods.base import Proposal
+    monkeypatch.setattr(Random, "propose", lambda self, model, system, gen: Proposal(
+        actions=torch.zeros(3, 1, dtype=torch.float64)))
+    with pytest.raises(RuntimeError, match="expected \\(8, 1\\)"):
+        run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path)
+    assert (tmp_path / "config.yaml").exists() and not (tmp_path / "metrics.jsonl").exists()
+    assert np.load(tmp_path / "data.npz")["x"].shape == (8, 4)  # D_init is kept

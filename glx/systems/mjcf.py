@@ -81,6 +81,10 @@ class MjcfSystem(System):
                              f"joints {bad} are free or ball joints")
         if m.nu == 0:
             raise ValueError(f"{self.xml_path}: the model has no actuators to explore with")
+        if m.na > 0:
+            raise ValueError(f"{self.xml_path}: actuators with internal state (dyntype "
+                             "filter/integrator, na > 0) are not supported: glx's state "
+                             "holds joint positions and velocities only")
         if not bool(np.all(m.actuator_ctrllimited)):
             raise ValueError(f"{self.xml_path}: every actuator needs a ctrlrange "
                              "(ctrllimited) to bound the actions")
