@@ -22,6 +22,7 @@ from glx.evaluation import Evaluator, gaussian_entropy
 from glx.logging import RunLogger, read_metrics
 from glx.methods.base import Method
 from glx.models.base import DynamicsModel, model_kwargs
+from glx.planning.objectives import trajectory_entropy
 from glx.systems.base import DTYPE, System
 
 log = logging.getLogger(__name__)
@@ -118,17 +119,6 @@ def entropy_sum(model: DynamicsModel, f: Tensor, actions: Tensor) -> float:
         return float(gaussian_entropy(var).sum())
 
 
-def _planned_trajectory(model: DynamicsModel, system: System, actions: Tensor) -> Tensor:
-    """Mean rollout (eq. 15) of the GP from ``x0``, in GP-state coordinates."""
-    f = system.features(system.x0)
-    out = [f]
-    with torch.no_grad():
-        for u in actions:
-            f, _ = model.predict(f, u)
-            out.append(f)
-    return torch.stack(out)
-
-
 def _target_info(system: System, target: Tensor, states: Tensor, scale: Tensor) -> dict:
     """Where the target is and how close the executed trajectory came to it.
 
@@ -213,9 +203,10 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
         actions = system.clip(proposal.actions)
         with _timer(times, "execute"):
             states = system.rollout(actions)
-        planned = _planned_trajectory(model, system, actions)
         plan_info: dict[str, Any] = dict(proposal.info)
-        plan_info["entropy_planned"] = entropy_sum(model, planned, actions)
+        with torch.no_grad():  # eq. 26 along the planned mean trajectory (eq. 15)
+            plan_info["entropy_planned"] = float(trajectory_entropy(
+                model, system.features(system.x0)[None], actions[None])[0])
         entropy = entropy_sum(model, system.features(states), actions)
         if proposal.target is not None:
             plan_info.update(_target_info(system, proposal.target, states, scale))
