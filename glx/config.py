@@ -1,7 +1,9 @@
 """Typed schema behind ``conf/config.yaml``, so a wrong type fails at composition.
 
-The component groups (``system``, ``model``, ``method``, ``planner``) stay open
-(``Any``): each is checked by its class's constructor, before any work starts.
+The schema states types only: every value lives in the YAML files (``conf/``),
+so each default has one home. The component groups (``system``, ``model``,
+``method``, ``planner``) stay open (``Any``): each is checked by its class's
+constructor, before any work starts.
 """
 
 from __future__ import annotations
@@ -10,19 +12,20 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
 
 
 @dataclass
 class EvaluationConfig:
     """Evaluation settings (paper §IV.B); see ``glx.evaluation.Evaluator``."""
 
-    n_onestep: int = 1250
-    horizon: int = 10
-    n_trajectories: int = 6
-    trajectory_length: int = 60
-    starts_per_trajectory: int = 10
-    seed: int = 2022
-    mape_eps: float = 1e-6
+    n_onestep: int = MISSING
+    longterm_steps: int = MISSING
+    n_trajectories: int = MISSING
+    trajectory_length: int = MISSING
+    starts_per_trajectory: int = MISSING
+    seed: int = MISSING
+    mape_eps: float = MISSING
 
 
 @dataclass
@@ -37,19 +40,19 @@ class Horizon:
 class GlxConfig:
     """A run: the four component groups, Table 1's horizons and the loop settings."""
 
-    system: Any = None
-    model: Any = None
-    method: Any = None
-    planner: Any = None
+    system: Any = MISSING
+    model: Any = MISSING
+    method: Any = MISSING
+    planner: Any = MISSING
     horizons: dict[str, Horizon] = field(default_factory=dict)
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
-    seed: int = 0
-    n_iter: int = 4
-    rollout_length: int = 41
-    resume: bool = False
-    eval_initial: bool = False
-    progress: bool = True
-    torch_threads: int | None = 1
+    seed: int = MISSING
+    n_iter: int = MISSING
+    rollout_length: int = MISSING
+    resume: bool = MISSING
+    eval_initial: bool = MISSING
+    progress: bool = MISSING
+    torch_threads: int | None = MISSING
 
 
 def register() -> None:

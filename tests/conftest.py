@@ -22,7 +22,7 @@ SHRINK = [
     "n_iter=2", "rollout_length=8",
     "horizons.sepa.M=7", "horizons.info.T=8", "horizons.glob.M=4", "horizons.glob.T=3",
     "horizons.iglob.M=5", "horizons.iglob.T=3",
-    "evaluation.n_onestep=64", "evaluation.horizon=3", "evaluation.n_trajectories=2",
+    "evaluation.n_onestep=64", "evaluation.longterm_steps=3", "evaluation.n_trajectories=2",
     "evaluation.trajectory_length=10", "evaluation.starts_per_trajectory=3",
     "planner.restarts=2", "planner.maxiter=15", "model.fit_maxiter=60", "progress=false",
 ]

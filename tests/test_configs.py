@@ -28,8 +28,11 @@ def test_every_option_composes_and_builds(group, option, tmp_path):
         overrides.append(f"system.xml_path={write_pendulum(tmp_path)}")
     cfg = compose_cfg(overrides, shrink=False)
     system, model, method, evaluator = build(cfg)
-    assert method.n_actions == cfg.rollout_length
-    assert system.d_f == len(evaluator.names)
+    assert method.rollout_length == cfg.rollout_length
+    assert evaluator.onestep_f.shape == (cfg.evaluation.n_onestep, system.d_f)
+    assert evaluator.longterm_u.shape == (
+        cfg.evaluation.n_trajectories * cfg.evaluation.starts_per_trajectory,
+        cfg.evaluation.longterm_steps, system.d_u)
 
 
 def test_default_is_iglob_on_cartpole():

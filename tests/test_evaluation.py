@@ -8,8 +8,8 @@ import numpy as np
 import torch
 from scipy.stats import multivariate_normal
 
-from glx.evaluation import Evaluator, exploration_ratio, gaussian_entropy, mape, rmse
-from glx.models.base import DynamicsModel
+from glx.evaluation import Evaluator, exploration_ratio, mape, rmse
+from glx.models.base import DynamicsModel, gaussian_entropy
 from glx.systems import CartPole
 
 D = torch.float64
@@ -62,8 +62,12 @@ class _TrueModel(DynamicsModel):
         nxt = self.system.features(self.system.step(x, u))
         return nxt, torch.ones_like(nxt)
 
-    def save(self, path):
-        pass
+    def state(self):
+        return {}
+
+    @classmethod
+    def from_state(cls, state):
+        raise NotImplementedError
 
     @property
     def n_train(self):
@@ -72,7 +76,7 @@ class _TrueModel(DynamicsModel):
 
 def test_evaluator_scores_the_true_dynamics_as_perfect():
     sys = CartPole()
-    ev = Evaluator(sys, n_onestep=100, horizon=5, n_trajectories=3, trajectory_length=20,
+    ev = Evaluator(sys, n_onestep=100, longterm_steps=5, n_trajectories=3, trajectory_length=20,
                    starts_per_trajectory=4)
     result = ev(_TrueModel(sys), sys.rollout(sys.sample_actions(30, torch.Generator())))
     for family in ("onestep_rmse", "longterm_rmse"):
@@ -83,7 +87,7 @@ def test_evaluator_scores_the_true_dynamics_as_perfect():
 
 def test_evaluator_data_do_not_depend_on_the_global_seed():
     sys = CartPole()
-    kw = dict(n_onestep=10, horizon=2, n_trajectories=2, trajectory_length=5,
+    kw = dict(n_onestep=10, longterm_steps=2, n_trajectories=2, trajectory_length=5,
               starts_per_trajectory=2)
     torch.manual_seed(0)
     a = Evaluator(sys, **kw)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from glx.models import ExactGPModel, ExactPredictor, load_model, model_kwargs
+from glx.models import DynamicsModel, ExactGPModel, ExactPredictor, model_kwargs
 from glx.systems import CartPole
 
 D = torch.float64
@@ -105,7 +105,7 @@ def test_save_load_predicts_identically(tmp_path):
     model = _model(sys, target="delta", drop_invariant=True)
     model.fit(f, u, f_next)
     model.save(tmp_path / "model.pt")
-    loaded = load_model(tmp_path / "model.pt")
+    loaded = DynamicsModel.load(tmp_path / "model.pt")
     gen = torch.Generator().manual_seed(5)
     fq, uq = sys.features(sys.sample_states(50, gen)), sys.sample_actions(50, gen)
     for a, b in zip(model.predict(fq, uq), loaded.predict(fq, uq), strict=True):

@@ -33,7 +33,7 @@ def test_method_returns_the_per_iteration_actions_within_bounds(small_cfg, metho
     cfg, system, model, meth, gen = _fitted(small_cfg, method)
     proposal = meth.propose(model, system, gen)
     assert proposal.actions.shape == (int(cfg.rollout_length), system.d_u)
-    assert meth.n_actions == int(cfg.rollout_length)
+    assert meth.rollout_length == int(cfg.rollout_length)
     assert bool((proposal.actions >= system.u_min).all())
     assert bool((proposal.actions <= system.u_max).all())
     if method in ("sepa", "glob", "iglob"):
@@ -62,13 +62,13 @@ def test_paper_horizons_are_consistent_for_every_method():
     from conftest import compose_cfg
     for method in METHODS:
         cfg = compose_cfg([f"method={method}"], shrink=False)
-        meth = instantiate(cfg.method, planner=instantiate(cfg.planner))
-        assert meth.n_actions == 41 == cfg.rollout_length
+        meth = instantiate(cfg.method)
+        assert meth.rollout_length == 41 == cfg.rollout_length
 
 
 def test_horizons_are_overridable(small_cfg):
     cfg = small_cfg("method=iglob", "method.M=6", "method.T=2")
-    meth = instantiate(cfg.method, planner=instantiate(cfg.planner))
+    meth = instantiate(cfg.method)
     assert (meth.M, meth.T) == (6, 2)
 
 
@@ -91,7 +91,7 @@ class _RecordingPlanner:
 
 def test_sepa_and_glob_apply_u_star_after_steering_and_glob_explores_from_x_m1(small_cfg):
     from glx.methods import Glob, Sepa
-    from glx.planning import mean_rollout, trajectory_entropy
+    from glx.planning import trajectory_entropy
     _, system, model, _, gen = _fitted(small_cfg, "random")
     nb = len(system.box_names)
     for cls, kwargs in ((Sepa, {"M": 7}), (Glob, {"M": 4, "T": 3})):
@@ -106,8 +106,8 @@ def test_sepa_and_glob_apply_u_star_after_steering_and_glob_explores_from_x_m1(s
         if cls is Glob:
             local_objective, local = planner.calls[2]
             torch.testing.assert_close(proposal.actions[M + 1:], local.reshape(3, -1))
-            states, _ = mean_rollout(model, system.features(system.x0)[None],
-                                     proposal.actions[None, :M + 1])
+            states, _ = model.mean_rollout(system.features(system.x0)[None],
+                                           proposal.actions[None, :M + 1])
             expected = -trajectory_entropy(model, states[:, -1], local.reshape(1, 3, -1))
             torch.testing.assert_close(local_objective(local[None]), expected)
 

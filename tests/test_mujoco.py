@@ -53,14 +53,14 @@ def test_step_matches_hand_stepped_mujoco(name):
     sys = _systems()[name]
     rng = np.random.default_rng(0)
     for _ in range(5):
-        qpos = rng.uniform(-2.5, 2.5, sys.model.nq)
+        qpos = rng.uniform(-2.5, 2.5, sys.sim.model.nq)
         qpos[1] = rng.choice([-1, 1]) * rng.uniform(0.5, 2.5)  # away from θ2 = 0
-        qvel = rng.uniform(-5, 5, sys.model.nv)
-        u = rng.uniform(-0.3, 0.3, sys.model.nu)  # partly outside the bounds
+        qvel = rng.uniform(-5, 5, sys.sim.model.nv)
+        u = rng.uniform(-0.3, 0.3, sys.sim.model.nu)  # partly outside the bounds
         qn, vn, m, d = _hand_step(sys.xml_path, qpos, qvel, np.clip(u, -0.2, 0.2))
         x = sys.encode(qpos[None], qvel[None])
         ours = sys.step(x, torch.from_numpy(u)[None])[0]
-        h = np.ones(sys.model.nq, dtype=bool)
+        h = np.ones(sys.sim.model.nq, dtype=bool)
         expected = [np.cos(qn[h]), np.sin(qn[h])]
         if name == "reacher2":
             jacp = np.zeros((3, m.nv))
@@ -78,7 +78,7 @@ def test_reacher2_geometry_and_velocity_is_the_fingertip_velocity():
     assert sys.state_names == ("cos_joint0", "cos_joint1", "sin_joint0", "sin_joint1",
                                "vx", "vy")
     assert sys.dt == 0.01 and torch.equal(sys.u_max, torch.tensor([0.2, 0.2], dtype=D))
-    assert sys.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    assert sys.sim.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
     # analytic Jacobian of a planar arm with links 0.1 and 0.11 (to the fingertip)
     q = np.array([[0.3, 1.1]])
     j = sys.jacobian(q)[0]
@@ -87,8 +87,8 @@ def test_reacher2_geometry_and_velocity_is_the_fingertip_velocity():
     expected = np.array([[-0.1 * s1 - 0.11 * s12, -0.11 * s12],
                          [0.1 * c1 + 0.11 * c12, 0.11 * c12]])
     np.testing.assert_allclose(j, expected, atol=1e-12)
-    assert np.allclose(sys.model.dof_armature, 1) and np.allclose(sys.model.dof_damping, 1)
-    assert np.allclose(sys.model.actuator_gear[:, 0], 200)
+    assert np.allclose(sys.sim.model.dof_armature, 1) and np.allclose(sys.sim.model.dof_damping, 1)
+    assert np.allclose(sys.sim.model.actuator_gear[:, 0], 200)
 
 
 @pytest.mark.parametrize("name", ["reacher2", "reacher3"])
@@ -108,7 +108,7 @@ def test_velocities_stay_bounded_under_bounded_torques(name):
     qpos, qvel = sys.decode(sys.x0[None])
     peak = 0.0
     for u in actions.numpy():
-        qpos, qvel = sys.joint_step(qpos, qvel, u[None])
+        qpos, qvel = sys.sim.step(qpos, qvel, u[None])
         peak = max(peak, float(np.abs(qvel).max()))
     assert np.isfinite(peak) and peak <= 40.0 + 1e-6
 
@@ -117,9 +117,9 @@ def test_velocities_stay_bounded_under_bounded_torques(name):
 def test_encode_decode_round_trip_away_from_singularity(name):
     sys = _systems()[name]
     rng = np.random.default_rng(1)
-    qpos = rng.uniform(-3, 3, (20, sys.model.nq))
+    qpos = rng.uniform(-3, 3, (20, sys.sim.model.nq))
     qpos[:, 1] = np.sign(qpos[:, 1]) * np.clip(np.abs(qpos[:, 1]), 0.3, 2.8)
-    qvel = rng.uniform(-8, 8, (20, sys.model.nv))
+    qvel = rng.uniform(-8, 8, (20, sys.sim.model.nv))
     q2, v2 = sys.decode(sys.encode(qpos, qvel))
     np.testing.assert_allclose(q2, qpos, atol=1e-10)
     np.testing.assert_allclose(v2, qvel, atol=1e-8)

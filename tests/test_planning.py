@@ -8,7 +8,6 @@ import torch
 from glx.models import ExactGPModel, model_kwargs
 from glx.planning import (
     LbfgsbPlanner,
-    mean_rollout,
     point_entropy,
     reach_cost,
     trajectory_entropy,
@@ -83,7 +82,7 @@ def test_objective_gradients_match_finite_differences():
 def test_mean_rollout_shapes_and_consistency():
     sys, model, f = _gp()
     acts = torch.zeros(3, 5, 1, dtype=D)
-    states, var = mean_rollout(model, f[:3], acts)
+    states, var = model.mean_rollout(f[:3], acts)
     assert states.shape == (3, 6, 5) and var.shape == (3, 5, 5)
     m, v = model.predict(states[:, 2], acts[:, 2])
     torch.testing.assert_close(states[:, 3], m)

@@ -14,7 +14,7 @@ import pytest
 import torch
 
 from glx.logging import flatten, read_metrics
-from glx.models import load_model
+from glx.models import DynamicsModel
 from glx.run import build, run
 
 KEYS = {"iteration", "n_samples", "onestep_rmse", "onestep_mape", "longterm_rmse",
@@ -44,7 +44,7 @@ def test_run_writes_every_output(small_cfg, tmp_path, method):
     assert np.allclose(data["x"][1:8], data["x_next"][:7])
     assert np.allclose(data["x"][[0, 8, 16]], 0.0)
     assert list((tmp_path / "tb").glob("events.out.tfevents.*"))
-    model = load_model(tmp_path / "model.pt")
+    model = DynamicsModel.load(tmp_path / "model.pt")
     assert model.n_train == 24
     if method == "iglob":
         plan = lines[-1]["plan"]
@@ -137,7 +137,7 @@ def test_target_distance_ignores_dimensions_the_model_ignores(small_cfg, tmp_pat
 
 def test_entropy_sum_is_eq26_under_the_model_that_planned(small_cfg, tmp_path):
     """Iteration 1's entropy sum: eq. 26 along the executed rollout, D_init's model."""
-    from glx.evaluation import gaussian_entropy
+    from glx.models import gaussian_entropy
     from glx.systems import CartPole
     cfg = small_cfg("method=random", "n_iter=1")
     records = run(cfg, output_dir=tmp_path)

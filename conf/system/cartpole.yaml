@@ -1,5 +1,5 @@
 # @package _global_
-# The paper's cart-pole (§IV.A.1; DESIGN.md's table).
+# The paper's cart-pole (§IV.A.1): PILCO's cart-pole with friction on the cart.
 system:
   _target_: glx.systems.CartPole
   m1: 0.5
@@ -20,14 +20,7 @@ system:
 n_iter: 4
 rollout_length: 41
 
-evaluation:
-  n_onestep: 1250
-  horizon: 10
-  n_trajectories: 6
-  trajectory_length: 60
-  starts_per_trajectory: 10
-  seed: 2022
-  mape_eps: 1.0e-6
+# evaluation: the defaults of config.yaml are the paper's cart-pole settings
 
 # Table 1: every method executes rollout_length actions per iteration.
 horizons:

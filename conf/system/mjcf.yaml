@@ -18,14 +18,9 @@ system:
 n_iter: 5
 rollout_length: 41
 
-evaluation:
+evaluation:   # paper §IV.B; the rest as in config.yaml
   n_onestep: 1000
-  horizon: 10
   n_trajectories: 4
-  trajectory_length: 60
-  starts_per_trajectory: 10
-  seed: 2022
-  mape_eps: 1.0e-6
 
 horizons:
   sepa: {M: 40}

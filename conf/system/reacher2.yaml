@@ -11,14 +11,9 @@ system:
 n_iter: 6
 rollout_length: 61
 
-evaluation:
-  n_onestep: 1250
-  horizon: 20
-  n_trajectories: 6
+evaluation:   # paper §IV.B; the rest as in config.yaml
+  longterm_steps: 20
   trajectory_length: 100
-  starts_per_trajectory: 10
-  seed: 2022
-  mape_eps: 1.0e-6
 
 horizons:
   sepa: {M: 60}

@@ -10,14 +10,11 @@ system:
 n_iter: 7
 rollout_length: 61
 
-evaluation:
+evaluation:   # paper §IV.B; the rest as in config.yaml
   n_onestep: 5000
-  horizon: 20
+  longterm_steps: 20
   n_trajectories: 8
   trajectory_length: 100
-  starts_per_trajectory: 10
-  seed: 2022
-  mape_eps: 1.0e-6
 
 horizons:
   sepa: {M: 60}

@@ -19,26 +19,27 @@ class Evaluator:
     Args:
         system: the true system.
         n_onestep: ``N1``, uniform samples of the evaluation box and actions (eqs. 20-21).
-        horizon: ``K``, steps of each long-term mean rollout (eq. 22).
+        longterm_steps: ``K``, steps of each long-term mean rollout (eq. 22).
         n_trajectories: ``N2``, fixed test trajectories.
-        trajectory_length: steps of each test trajectory (>= ``horizon``).
+        trajectory_length: steps of each test trajectory (>= ``longterm_steps``).
         starts_per_trajectory: ``N3``, random start states on each trajectory.
         seed: seed of the evaluation data.
         mape_eps: floor of ``|true|`` in MAPE (see ``metrics.mape``).
     """
 
-    def __init__(self, system: System, *, n_onestep: int, horizon: int, n_trajectories: int,
-                 trajectory_length: int, starts_per_trajectory: int, seed: int = 2022,
-                 mape_eps: float = 1e-6) -> None:
-        for name, v in [("n_onestep", n_onestep), ("horizon", horizon),
+    def __init__(self, system: System, *, n_onestep: int, longterm_steps: int,
+                 n_trajectories: int, trajectory_length: int, starts_per_trajectory: int,
+                 seed: int = 2022, mape_eps: float = 1e-6) -> None:
+        k = int(longterm_steps)
+        for name, v in [("n_onestep", n_onestep), ("longterm_steps", longterm_steps),
                         ("n_trajectories", n_trajectories),
                         ("starts_per_trajectory", starts_per_trajectory)]:
             if int(v) < 1:
                 raise ValueError(f"evaluation.{name} must be >= 1, got {v}")
-        if trajectory_length < horizon:
+        if trajectory_length < k:
             raise ValueError(f"evaluation.trajectory_length ({trajectory_length}) must be >= "
-                             f"evaluation.horizon ({horizon})")
-        self.system, self.horizon, self.mape_eps = system, int(horizon), mape_eps
+                             f"evaluation.longterm_steps ({k})")
+        self.system, self.longterm_steps, self.mape_eps = system, k, mape_eps
         self.names = system.feature_names
         gen = torch.Generator().manual_seed(seed)
         x = system.sample_states(n_onestep, gen)
@@ -46,14 +47,14 @@ class Evaluator:
         self.onestep_f, self.onestep_u = system.features(x), u
         self.onestep_true = system.features(system.step(x, u))
         states, actions = system.test_trajectories(n_trajectories, trajectory_length, seed + 1)
-        starts = torch.randint(0, trajectory_length - horizon + 1,
+        starts = torch.randint(0, trajectory_length - k + 1,
                                (n_trajectories, starts_per_trajectory), generator=gen)
         traj = torch.arange(n_trajectories)[:, None].expand_as(starts).reshape(-1)
         starts = starts.reshape(-1)
-        steps = starts[:, None] + torch.arange(horizon)
+        steps = starts[:, None] + torch.arange(k)
         self.longterm_f0 = system.features(states[traj, starts])
         self.longterm_u = actions[traj[:, None], steps]  # S x K x d_u
-        self.longterm_true = system.features(states[traj, starts + horizon])
+        self.longterm_true = system.features(states[traj, starts + k])
         self.grid_idx = [system.box_names.index(d) for d in system.grid_dims]
 
     def _named(self, values: Tensor) -> dict[str, float]:
@@ -70,7 +71,7 @@ class Evaluator:
     def longterm(self, model: DynamicsModel) -> tuple[dict, dict]:
         """K-step mean rollouts (eq. 22); their RMSE (eq. 23) and MAPE (eq. 24)."""
         f = self.longterm_f0
-        for k in range(self.horizon):
+        for k in range(self.longterm_steps):  # only the last state is scored
             f, _ = model.predict(f, self.longterm_u[:, k])
         return (self._named(rmse(f, self.longterm_true)),
                 self._named(mape(f, self.longterm_true, self.mape_eps)))

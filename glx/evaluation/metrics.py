@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import torch
@@ -35,22 +34,6 @@ def mape(pred: Tensor, true: Tensor, eps: float = 1e-6) -> Tensor:
         `d`.
     """
     return ((pred - true).abs() / true.abs().clamp_min(eps)).mean(0)
-
-
-def gaussian_entropy(var: Tensor) -> Tensor:
-    """Differential entropy of independent Gaussians (eq. 8).
-
-    ``H = d/2 ln(2 pi e) + 1/2 sum_i ln var_i``; for one dimension this is eq. 10's
-    ``1/2 (1 + ln(2 pi var))``.
-
-    Args:
-        var: variances, `... x d`.
-
-    Returns:
-        `...`.
-    """
-    d = var.shape[-1]
-    return 0.5 * d * math.log(2 * math.pi * math.e) + 0.5 * var.log().sum(-1)
 
 
 def exploration_ratio(q: Tensor, low: Tensor, high: Tensor, bins: Sequence[int]) -> float:

@@ -7,7 +7,6 @@ import torch
 from glx.methods.base import Proposal
 from glx.methods.planned import GlobalLocalMethod
 from glx.models.base import DynamicsModel
-from glx.planning.objectives import mean_rollout
 from glx.systems.base import System
 
 
@@ -19,7 +18,7 @@ class Glob(GlobalLocalMethod):
     """
 
     @property
-    def n_actions(self) -> int:
+    def rollout_length(self) -> int:
         return self.M + 1 + self.T
 
     def propose(self, model: DynamicsModel, system: System,
@@ -28,7 +27,7 @@ class Glob(GlobalLocalMethod):
         steer, reach = self.steer(model, system, x_star, self.M, generator)
         head = torch.cat([steer, u_star[None]])
         with torch.no_grad():  # eq. 15: x_{M+1} under the model
-            states, _ = mean_rollout(model, system.features(system.x0)[None], head[None])
+            states, _ = model.mean_rollout(system.features(system.x0)[None], head[None])
         _, local, traj = self.informative_trajectory(model, system, self.T, generator,
                                                      f0=states[0, -1])
         return Proposal(actions=torch.cat([head, local]), target=x_star,

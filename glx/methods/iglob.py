@@ -18,7 +18,7 @@ class IGlob(GlobalLocalMethod):
     """
 
     @property
-    def n_actions(self) -> int:
+    def rollout_length(self) -> int:
         return self.M + self.T
 
     def propose(self, model: DynamicsModel, system: System,

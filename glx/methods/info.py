@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import torch
 
-from glx.methods.base import Proposal
-from glx.methods.planned import PlannedMethod, _check_horizon
+from glx.methods.base import Proposal, check_horizon
+from glx.methods.planned import PlannedMethod
 from glx.models.base import DynamicsModel
 from glx.planning.base import Planner
 from glx.systems.base import System
@@ -19,10 +19,10 @@ class Info(PlannedMethod):
 
     def __init__(self, *, T: int, planner: Planner) -> None:
         super().__init__(planner=planner)
-        self.T = _check_horizon("T", T)
+        self.T = check_horizon("T", T)
 
     @property
-    def n_actions(self) -> int:
+    def rollout_length(self) -> int:
         return self.T
 
     def propose(self, model: DynamicsModel, system: System,

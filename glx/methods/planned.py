@@ -7,26 +7,24 @@ from collections.abc import Sequence
 import torch
 from torch import Tensor
 
-from glx.methods.base import Method
+from glx.methods.base import Method, check_horizon
 from glx.models.base import DynamicsModel
 from glx.planning.base import Planner, PlanResult
 from glx.planning.objectives import point_entropy, reach_cost, trajectory_entropy
 from glx.systems.base import System
+from glx.types import DTYPE
 
 Weight = float | Sequence[float]
-
-
-def _check_horizon(name: str, value: int, minimum: int = 1) -> int:
-    if int(value) < minimum:
-        raise ValueError(f"method.{name} must be an integer >= {minimum}, got {value}")
-    return int(value)
 
 
 class PlannedMethod(Method):
     """A method that plans through the GP with a ``Planner``.
 
+    Its config names the planner, ``planner: ${planner}``, so the ``planner=``
+    group (and overrides such as ``planner.restarts=4``) configures it.
+
     Args:
-        planner: the optimiser (``planner=`` group).
+        planner: the optimiser.
         Q, R, Q_T: weights of the reach cost (eqs. 14, 18). A scalar ``w`` means
             ``w * diag(1 / s_i^2)``, with ``s_i`` the half-range of GP-state (or
             action) dimension ``i`` over the evaluation box, so the cost is measured
@@ -45,7 +43,7 @@ class PlannedMethod(Method):
     # ------------------------------------------------------------- helpers
     @staticmethod
     def _diag(w: Weight, scale: Tensor, name: str) -> Tensor:
-        w_t = torch.as_tensor(w, dtype=torch.float64)
+        w_t = torch.as_tensor(w, dtype=DTYPE)
         if w_t.ndim == 0:
             w_t = w_t.expand_as(scale)
         if w_t.shape != scale.shape or bool((w_t < 0).any()):
@@ -55,14 +53,10 @@ class PlannedMethod(Method):
 
     def weights(self, system: System, model: DynamicsModel) -> tuple[Tensor, Tensor, Tensor]:
         """Diagonals of Q, R and Q_T."""
-        lo, hi = system.feature_bounds()
-        fscale = (hi - lo) / 2
+        scale = system.normalising_scale(model.ignored_inputs)
         uscale = (system.u_max - system.u_min) / 2
-        q = self._diag(self.Q, fscale, "Q").clone()
-        qf = self._diag(self.Q_T, fscale, "Q_T").clone()
-        ignored = list(model.ignored_inputs)
-        q[ignored], qf[ignored] = 0.0, 0.0
-        return q, self._diag(self.R, uscale, "R"), qf
+        return (self._diag(self.Q, scale, "Q"), self._diag(self.R, uscale, "R"),
+                self._diag(self.Q_T, scale, "Q_T"))
 
     def _action_box(self, system: System, n: int) -> tuple[Tensor, Tensor]:
         return system.u_min.repeat(n), system.u_max.repeat(n)
@@ -124,16 +118,16 @@ class PlannedMethod(Method):
         Returns:
             ``(actions M x d_u, result)``.
         """
-        q, r, qf = self.weights(system, model)
+        Q, R, Q_T = self.weights(system, model)
         f0 = system.features(system.x0)
         f_target = system.features(target).detach()
 
         def objective(z: Tensor) -> Tensor:
             return reach_cost(model, f0.expand(len(z), -1), z.reshape(len(z), M, -1),
-                              f_target, q, r, qf)
+                              f_target, Q, R, Q_T)
 
         lower, upper = self._action_box(system, M)
-        zero = torch.zeros(1, lower.numel(), dtype=torch.float64)
+        zero = torch.zeros(1, lower.numel(), dtype=DTYPE)
         res = self.planner.minimize(objective, lower, upper, gen, initial=zero)
         return res.x.reshape(M, -1), res
 
@@ -141,10 +135,11 @@ class PlannedMethod(Method):
 class GlobalLocalMethod(PlannedMethod):
     """Global search, ``M`` steering steps and ``T`` local exploration steps (§III.B-C).
 
-    The common shape of Glob (Algorithm 1) and iGlob (Algorithm 2).
+    The common shape of Glob (Algorithm 1) and iGlob (Algorithm 2); a new
+    global-local variant subclasses it and implements ``propose``.
     """
 
     def __init__(self, *, M: int, T: int, planner: Planner, Q: Weight = 1.0,
                  R: Weight = 0.01, Q_T: Weight = 10.0) -> None:
         super().__init__(planner=planner, Q=Q, R=R, Q_T=Q_T)
-        self.M, self.T = _check_horizon("M", M), _check_horizon("T", T)
+        self.M, self.T = check_horizon("M", M), check_horizon("T", T)

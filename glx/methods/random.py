@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from glx.methods.base import Method, Proposal
+from glx.methods.base import Method, Proposal, check_horizon
 from glx.models.base import DynamicsModel
 from glx.systems.base import System
 
@@ -13,18 +13,16 @@ class Random(Method):
     """Actions drawn uniformly from the action bounds, ignoring the model.
 
     Args:
-        horizon: actions per iteration (Table 1's per-iteration sample count).
+        rollout_length: actions per iteration (Table 1's per-iteration sample count).
     """
 
-    def __init__(self, *, horizon: int, planner=None) -> None:
-        if int(horizon) < 1:
-            raise ValueError(f"method.horizon must be >= 1, got {horizon}")
-        self.horizon = int(horizon)
+    def __init__(self, *, rollout_length: int) -> None:
+        self._rollout_length = check_horizon("rollout_length", rollout_length)
 
     @property
-    def n_actions(self) -> int:
-        return self.horizon
+    def rollout_length(self) -> int:
+        return self._rollout_length
 
     def propose(self, model: DynamicsModel, system: System,
                 generator: torch.Generator) -> Proposal:
-        return Proposal(actions=system.sample_actions(self.horizon, generator))
+        return Proposal(actions=system.sample_actions(self.rollout_length, generator))

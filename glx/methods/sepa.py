@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import torch
 
-from glx.methods.base import Proposal
-from glx.methods.planned import PlannedMethod, Weight, _check_horizon
+from glx.methods.base import Proposal, check_horizon
+from glx.methods.planned import PlannedMethod, Weight
 from glx.models.base import DynamicsModel
 from glx.planning.base import Planner
 from glx.systems.base import System
@@ -20,10 +20,10 @@ class Sepa(PlannedMethod):
     def __init__(self, *, M: int, planner: Planner, Q: Weight = 1.0, R: Weight = 0.01,
                  Q_T: Weight = 10.0) -> None:
         super().__init__(planner=planner, Q=Q, R=R, Q_T=Q_T)
-        self.M = _check_horizon("M", M)
+        self.M = check_horizon("M", M)
 
     @property
-    def n_actions(self) -> int:
+    def rollout_length(self) -> int:
         return self.M + 1
 
     def propose(self, model: DynamicsModel, system: System,

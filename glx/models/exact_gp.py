@@ -6,8 +6,7 @@ import logging
 import warnings
 from collections.abc import Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
-from pathlib import Path
+from typing import Any
 
 import gpytorch
 import torch
@@ -22,9 +21,10 @@ from gpytorch.mlls import ExactMarginalLogLikelihood
 from torch import Tensor
 
 from glx.models.base import DynamicsModel
+from glx.models.predictor import ExactPredictor
+from glx.types import DTYPE
 
 log = logging.getLogger(__name__)
-DTYPE = torch.float64
 TARGETS = ("next", "delta")
 
 
@@ -46,8 +46,9 @@ def exact_settings():
     """GPyTorch settings for exact, Cholesky-based inference.
 
     Set explicitly, because importing botorch changes gpytorch's global defaults
-    (STACK-NOTES.md): without this the CG/Lanczos approximations are used above
-    a size threshold.
+    (it turns the CG/Lanczos approximations off and raises the Cholesky size
+    limit): results must not depend on import order. Without these settings, at
+    N = 1200 gpytorch's predictive mean was off by 2.5e-2.
     """
     with gpytorch.settings.fast_computations(False, False, False), \
             gpytorch.settings.max_cholesky_size(10**7):
@@ -77,92 +78,13 @@ class _BatchExactGP(gpytorch.models.ExactGP):
         return X
 
 
-@dataclass(frozen=True)
-class ExactPredictor:
-    """Fast exact GP prediction from cached factors (eqs. 5, 6).
-
-    Built once per fit. For each output ``j`` it keeps the scaled training inputs
-    ``X / l_j``, ``alpha_j = (K_j + s_n^2 I)^{-1} y_j`` and ``L_j^{-1}`` where
-    ``L_j L_j^T = K_j + s_n^2 I``. A prediction is then three batched matmuls,
-    differentiable in the test inputs: GPyTorch's posterior re-enters its
-    linear-operator machinery on every call, which is 10-20x slower for the
-    thousands of sequential calls a shooting planner makes (STACK-NOTES.md).
-    Input and output scalings are folded into the cached factors, so a call
-    costs no extra normalisation.
-
-    Shapes: ``m`` outputs, ``N`` training points, ``D`` inputs.
-    """
-
-    x_scaled: Tensor  # m x N x D, centred
-    center: Tensor  # m x 1 x D
-    x_sq: Tensor  # m x N
-    weight: Tensor  # m x D: input_scale / lengthscale
-    outputscale: Tensor  # m
-    alpha: Tensor  # m x N, times output_scale
-    chol_inv_t: Tensor  # m x N x N, L^{-T}
-    var_scale: Tensor  # m: output_scale^2
-    noise_var: Tensor  # m: noise variance in output units
-
-    @classmethod
-    def build(cls, x: Tensor, y: Tensor, lengthscale: Tensor, outputscale: Tensor,
-              noise: Tensor, *, input_scale: Tensor | None = None,
-              output_scale: Tensor | None = None) -> ExactPredictor:
-        """Factorise once.
-
-        Args:
-            x: training inputs, `N x D`.
-            y: training targets in the GP's units, `m x N`.
-            lengthscale: `m x D`, in units of ``x * input_scale``; ``inf`` for an
-                input the GP does not use.
-            outputscale, noise: signal and noise variances in the GP's units, `m`.
-            input_scale: the GP sees ``x * input_scale`` (plus a shift, which an
-                SE kernel does not feel), `D`; default 1.
-            output_scale: predictions are ``output_scale`` times the GP's, `m`;
-                default 1.
-        """
-        m = y.shape[0]
-        ones = torch.ones((), dtype=x.dtype)
-        weight = (input_scale if input_scale is not None else ones) / lengthscale
-        out = output_scale if output_scale is not None else ones.expand(m)
-        xs = x[None] * weight[:, None, :]
-        # Centring before the |a|^2 + |b|^2 - 2ab expansion limits cancellation.
-        center = xs.mean(dim=1, keepdim=True)
-        xs = xs - center
-        x_sq = (xs**2).sum(-1)
-        k = cls._kernel(xs, xs, x_sq, x_sq, outputscale)
-        n = x.shape[0]
-        k = k + noise[:, None, None] * torch.eye(n, dtype=x.dtype)
-        chol = torch.linalg.cholesky(k)
-        alpha = torch.cholesky_solve(y[..., None], chol)[..., 0]
-        eye = torch.eye(n, dtype=x.dtype).expand_as(chol)
-        chol_inv = torch.linalg.solve_triangular(chol, eye, upper=False)
-        return cls(xs, center, x_sq, weight, outputscale, alpha * out[:, None],
-                   chol_inv.transpose(-1, -2), out**2, noise * out**2)
-
-    @staticmethod
-    def _kernel(a: Tensor, b: Tensor, a_sq: Tensor, b_sq: Tensor, outputscale: Tensor):
-        sq = a_sq[..., :, None] + b_sq[..., None, :] - 2 * a @ b.transpose(-1, -2)
-        return outputscale[:, None, None] * torch.exp(-0.5 * sq.clamp_min(0.0))
-
-    def __call__(self, z: Tensor) -> tuple[Tensor, Tensor]:
-        """Latent mean and variance at inputs ``z`` (`B x D`), each `B x m`, in output units.
-
-        Add ``noise_var`` for the variance of an observation.
-        """
-        zs = z[None] * self.weight[:, None, :] - self.center  # m x B x D
-        k = self._kernel(zs, self.x_scaled, (zs**2).sum(-1), self.x_sq, self.outputscale)
-        mean = (k @ self.alpha[..., None])[..., 0]
-        v = k @ self.chol_inv_t  # m x B x N
-        var = (self.outputscale[:, None] - (v**2).sum(-1)).clamp_min(0.0)
-        return mean.transpose(0, 1), var.transpose(0, 1) * self.var_scale
-
-
 class ExactGPModel(DynamicsModel):
     """Independent exact GPs, one per GP-state dimension (paper §II.A).
 
     Zero mean, squared-exponential ARD kernel with signal variance plus Gaussian
     noise (eq. 2); hyperparameters maximise the exact marginal log likelihood
     (eq. 3) with L-BFGS-B (botorch's ``fit_gpytorch_mll``); float64 throughout.
+    Prediction goes through an ``ExactPredictor`` built once per fit.
 
     Scaling (documented in the README): inputs are mapped to ``[-1, 1]`` with
     fixed bounds (the GP state over the evaluation box and the action bounds),
@@ -175,15 +97,16 @@ class ExactGPModel(DynamicsModel):
     the Cholesky factor well conditioned).
 
     Args:
-        input_low, input_high: fixed bounds of the GP input ``(f, u)``, `d_f + d_u`.
+        input_low, input_high, d_f, invariant_dims: from the system (see
+            ``DynamicsModel``).
         target: ``"next"`` (predict ``x_{t+1}``, the paper) or ``"delta"``
             (predict ``x_{t+1} - x_t``).
-        drop_invariant: leave the system's invariant GP-state dimensions
-            ``invariant_dims`` out of the GP input (default: keep them, as the
-            paper does). Their outputs are then always modelled as deltas, since
-            ``y_{t+1}`` itself depends on ``y_t``.
-        invariant_dims: indices of the GP-state dimensions the dynamics do not
-            depend on (passed by the run from the system).
+        drop_invariant: leave the system's invariant GP-state dimensions out of
+            the GP input (default: keep them, as the paper does). Their outputs
+            are then always modelled as deltas, since ``y_{t+1}`` itself depends
+            on ``y_t``.
+        lengthscale_bounds, outputscale_bounds, noise_bounds: ``(low, high)``
+            of each hyperparameter in the scaled units above.
         fit_maxiter: L-BFGS-B iterations of the hyperparameter fit.
     """
 
@@ -193,14 +116,16 @@ class ExactGPModel(DynamicsModel):
         input_low: Sequence[float] | Tensor,
         input_high: Sequence[float] | Tensor,
         d_f: int,
+        invariant_dims: Sequence[int] = (),
         target: str = "next",
         drop_invariant: bool = False,
-        invariant_dims: Sequence[int] = (),
         lengthscale_bounds: Sequence[float] = (0.05, 50.0),
         outputscale_bounds: Sequence[float] = (1e-3, 1e3),
         noise_bounds: Sequence[float] = (1e-6, 1e-1),
         fit_maxiter: int = 500,
     ) -> None:
+        super().__init__(input_low=input_low, input_high=input_high, d_f=d_f,
+                         invariant_dims=invariant_dims)
         if target not in TARGETS:
             raise ValueError(f"model.target must be one of {TARGETS}, got {target!r}")
         for name, (lo, hi) in [("lengthscale_bounds", lengthscale_bounds),
@@ -208,21 +133,10 @@ class ExactGPModel(DynamicsModel):
                                ("noise_bounds", noise_bounds)]:
             if not 0 < lo < hi:
                 raise ValueError(f"model.{name} must satisfy 0 < low < high, got {[lo, hi]}")
-        self.input_low = torch.as_tensor(input_low, dtype=DTYPE)
-        self.input_high = torch.as_tensor(input_high, dtype=DTYPE)
-        self.d_f = int(d_f)
-        if self.input_low.shape != self.input_high.shape or self.input_low.numel() <= d_f:
-            raise ValueError("model input bounds must have d_f + d_u entries, got "
-                             f"{self.input_low.numel()} for d_f={d_f}")
-        if not bool((self.input_low < self.input_high).all()):
-            raise ValueError(f"model input bounds need low < high, got {self.input_low.tolist()}"
-                             f" and {self.input_high.tolist()}")
-        bad = [i for i in invariant_dims if not 0 <= i < d_f]
-        if bad:
-            raise ValueError(f"invariant_dims {bad} are not GP-state indices 0..{d_f - 1}")
+        if int(fit_maxiter) < 1:
+            raise ValueError(f"model.fit_maxiter must be >= 1, got {fit_maxiter}")
         self.target = target
         self.drop_invariant = bool(drop_invariant)
-        self.invariant_dims = tuple(int(i) for i in invariant_dims)
         self.ignored_inputs = self.invariant_dims if self.drop_invariant else ()
         self.lengthscale_bounds = tuple(float(v) for v in lengthscale_bounds)
         self.outputscale_bounds = tuple(float(v) for v in outputscale_bounds)
@@ -230,11 +144,18 @@ class ExactGPModel(DynamicsModel):
         self.fit_maxiter = int(fit_maxiter)
         n_in = self.input_low.numel()
         self.input_idx = torch.tensor([i for i in range(n_in) if i not in self.ignored_inputs])
-        self.delta_mask = torch.zeros(d_f, dtype=torch.bool)
+        self.delta_mask = torch.zeros(self.d_f, dtype=torch.bool)
         self.delta_mask[list(self.ignored_inputs)] = True
         if target == "delta":
             self.delta_mask[:] = True
+        self._delta = self.delta_mask.to(DTYPE) if bool(self.delta_mask.any()) else None
+        # set by fit (or from_state)
         self._data: tuple[Tensor, Tensor, Tensor] | None = None
+        self._gp: _BatchExactGP | None = None
+        self.y_scale: Tensor | None = None
+        self.lengthscale: Tensor | None = None
+        self.outputscale: Tensor | None = None
+        self.noise: Tensor | None = None
         self.predictor: ExactPredictor | None = None
 
     # ------------------------------------------------------------------ data
@@ -250,13 +171,17 @@ class ExactGPModel(DynamicsModel):
     def n_train(self) -> int:
         return 0 if self._data is None else int(self._data[0].shape[0])
 
+    def _require_fit(self, what: str) -> None:
+        if self.predictor is None:
+            raise RuntimeError(f"ExactGPModel.{what} called before fit")
+
     # ------------------------------------------------------------------- fit
     def fit(self, f: Tensor, u: Tensor, f_next: Tensor) -> None:
         f, u, f_next = (t.to(DTYPE) for t in (f, u, f_next))
         z = self._inputs(f, u)
         y = self._targets(f, f_next)
-        self.y_scale = y.pow(2).mean(0).sqrt().clamp_min(1e-8)
-        ys = (y / self.y_scale).T.contiguous()  # m x N
+        y_scale = y.pow(2).mean(0).sqrt().clamp_min(1e-8)
+        ys = (y / y_scale).T.contiguous()  # m x N
         m = ys.shape[0]
         likelihood = GaussianLikelihood(batch_shape=torch.Size([m]),
                                         noise_constraint=Interval(*self.noise_bounds))
@@ -274,8 +199,7 @@ class ExactGPModel(DynamicsModel):
             except ModelFittingError as err:  # keep the run alive, loudly
                 log.warning("hyperparameter fit on N=%d failed (%s); keeping the initial "
                             "hyperparameters for this iteration", len(f), err)
-        self._data = (f, u, f_next)
-        self._gp = gp
+        self._data, self._gp, self.y_scale = (f, u, f_next), gp, y_scale
         self._set_hyperparameters(
             gp.covar_module.base_kernel.lengthscale.detach()[:, 0, :],
             gp.covar_module.outputscale.detach(),
@@ -293,12 +217,10 @@ class ExactGPModel(DynamicsModel):
         self.predictor = ExactPredictor.build(
             torch.cat([f, u], -1), y, full, outputscale, noise,
             input_scale=2 / (self.input_high - self.input_low), output_scale=self.y_scale)
-        self._delta = self.delta_mask.to(DTYPE) if bool(self.delta_mask.any()) else None
 
     # --------------------------------------------------------------- predict
     def predict(self, f: Tensor, u: Tensor) -> tuple[Tensor, Tensor]:
-        if self.predictor is None:
-            raise RuntimeError("ExactGPModel.predict called before fit")
+        self._require_fit("predict")
         shape = f.shape[:-1]
         f2 = f.reshape(-1, f.shape[-1])
         mean, var = self.predictor(torch.cat([f2, u.reshape(-1, u.shape[-1])], -1))
@@ -309,18 +231,16 @@ class ExactGPModel(DynamicsModel):
 
     def hyperparameters(self) -> dict[str, list]:
         """Fitted hyperparameters in the model's scaled units, per output."""
+        self._require_fit("hyperparameters")
         return {"lengthscale": self.lengthscale.tolist(),
                 "outputscale": self.outputscale.tolist(),
                 "noise": self.noise.tolist(), "y_scale": self.y_scale.tolist()}
 
     # ---------------------------------------------------------- persistence
-    def state(self) -> dict:
-        """Everything needed to rebuild the fitted model: tensors, lists and strings."""
-        if self._data is None:
-            raise RuntimeError("ExactGPModel.state called before fit")
+    def state(self) -> dict[str, Any]:
+        self._require_fit("state")
         f, u, f_next = self._data
         return {
-            "kind": "ExactGPModel",
             "config": {"input_low": self.input_low, "input_high": self.input_high,
                        "d_f": self.d_f, "target": self.target,
                        "drop_invariant": self.drop_invariant,
@@ -335,11 +255,8 @@ class ExactGPModel(DynamicsModel):
                                 "y_scale": self.y_scale},
         }
 
-    def save(self, path: str | Path) -> None:
-        torch.save(self.state(), path)
-
     @classmethod
-    def from_state(cls, state: dict) -> ExactGPModel:
+    def from_state(cls, state: dict[str, Any]) -> ExactGPModel:
         model = cls(**state["config"])
         data = state["data"]
         model._data = (data["f"], data["u"], data["f_next"])
@@ -354,21 +271,10 @@ class ExactGPModel(DynamicsModel):
         A slow path kept for testing the fast predictor against; `B x m` each.
         Only available on the model object that ran ``fit``.
         """
+        if self._gp is None:
+            raise RuntimeError("reference_posterior needs the model object that ran fit")
         z = self._inputs(f, u)
         self._gp.eval()
         with torch.no_grad(), exact_settings(), gpytorch.settings.fast_pred_var(False):
             post = self._gp(z.expand(self._gp.train_targets.shape[0], *z.shape))
             return post.mean.T, post.variance.T
-
-
-def load_model(path: str | Path) -> ExactGPModel:
-    """Load a ``model.pt`` written by a run (``torch.load(weights_only=True)``).
-
-    The returned model predicts exactly as the saved one did: the training data
-    and fitted hyperparameters are restored and the cached factors rebuilt; no
-    re-fit happens.
-    """
-    state = torch.load(path, weights_only=True)
-    if state.get("kind") != "ExactGPModel":
-        raise ValueError(f"{path}: not a glx model file (kind={state.get('kind')!r})")
-    return ExactGPModel.from_state(state)

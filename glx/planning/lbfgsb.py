@@ -10,6 +10,7 @@ from botorch.optim.batched_lbfgs_b import fmin_l_bfgs_b_batched
 from torch import Tensor
 
 from glx.planning.base import Objective, Planner, PlanResult
+from glx.types import DTYPE
 
 
 class LbfgsbPlanner(Planner):
@@ -39,11 +40,11 @@ class LbfgsbPlanner(Planner):
     def minimize(self, objective: Objective, lower: Tensor, upper: Tensor,
                  generator: torch.Generator, initial: Tensor | None = None) -> PlanResult:
         start = time.perf_counter()
-        lower, upper = lower.to(torch.float64), upper.to(torch.float64)
+        lower, upper = lower.to(DTYPE), upper.to(DTYPE)
         if not bool((lower <= upper).all()):
             raise ValueError("planner bounds need lower <= upper")
         x0 = lower + (upper - lower) * torch.rand(self.restarts, lower.numel(),
-                                                  generator=generator, dtype=torch.float64)
+                                                  generator=generator, dtype=DTYPE)
         if initial is not None:
             k = min(len(initial), self.restarts)
             x0[:k] = torch.maximum(torch.minimum(initial[:k], upper), lower)

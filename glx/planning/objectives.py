@@ -1,38 +1,18 @@
 """Planning objectives of the paper (eqs. 10-18), batched over restarts.
 
-All rollouts shoot through the GP mean: ``x_{t+1} = mu(x_t, u_t)``, the
-maximum-likelihood-observation assumption (eq. 15). States are GP states.
-Entropies use the variance of an *observation* of the next state (eq. 6 with
-the kernel of eq. 2, whose ``sigma_n^2 delta_ij`` term adds the noise variance),
-which bounds ``ln sigma^2`` from below by ``ln sigma_n^2`` near the data.
+All rollouts shoot through the GP mean, ``x_{t+1} = mu(x_t, u_t)``: the
+maximum-likelihood-observation assumption (eq. 15, ``DynamicsModel.mean_rollout``).
+States are GP states. Entropies use the variance of an *observation* of the next
+state (eq. 6 with the kernel of eq. 2, whose ``sigma_n^2 delta_ij`` term adds the
+noise variance), which bounds ``ln sigma^2`` from below by ``ln sigma_n^2`` near
+the data.
 """
 
 from __future__ import annotations
 
-import torch
 from torch import Tensor
 
-from glx.evaluation.metrics import gaussian_entropy
-from glx.models.base import DynamicsModel
-
-
-def mean_rollout(model: DynamicsModel, f0: Tensor, actions: Tensor) -> tuple[Tensor, Tensor]:
-    """Shoot through the GP mean (eq. 15).
-
-    Args:
-        f0: start GP states, `b x d_f`.
-        actions: `b x H x d_u`.
-
-    Returns:
-        ``(states, var)``: visited GP states `b x (H+1) x d_f` (``f0`` first) and the
-        predictive variance at each ``(x_t, u_t)``, `b x H x d_f`.
-    """
-    f, states, variances = f0, [f0], []
-    for t in range(actions.shape[1]):
-        f, var = model.predict(f, actions[:, t])
-        states.append(f)
-        variances.append(var)
-    return torch.stack(states, dim=1), torch.stack(variances, dim=1)
+from glx.models.base import DynamicsModel, gaussian_entropy
 
 
 def point_entropy(model: DynamicsModel, f: Tensor, u: Tensor) -> Tensor:
@@ -44,8 +24,7 @@ def point_entropy(model: DynamicsModel, f: Tensor, u: Tensor) -> Tensor:
     Returns:
         `b`.
     """
-    _, var = model.predict(f, u)
-    return gaussian_entropy(var)
+    return model.entropy(f, u)
 
 
 def trajectory_entropy(model: DynamicsModel, f0: Tensor, actions: Tensor) -> Tensor:
@@ -60,12 +39,12 @@ def trajectory_entropy(model: DynamicsModel, f0: Tensor, actions: Tensor) -> Ten
     Returns:
         `b`.
     """
-    _, var = mean_rollout(model, f0, actions)
+    _, var = model.mean_rollout(f0, actions)
     return gaussian_entropy(var).sum(-1)
 
 
 def reach_cost(model: DynamicsModel, f0: Tensor, actions: Tensor, target: Tensor,
-               q: Tensor, r: Tensor, q_final: Tensor) -> Tensor:
+               Q: Tensor, R: Tensor, Q_T: Tensor) -> Tensor:  # noqa: N803
     """Quadratic cost of steering to ``target`` through the GP mean (eqs. 14, 18).
 
     ``sum_{t=0}^{M-1} [(x_t - x*)' Q (x_t - x*) + u_t' R u_t] + (x_M - x*)' Q_T (x_M - x*)``
@@ -74,12 +53,12 @@ def reach_cost(model: DynamicsModel, f0: Tensor, actions: Tensor, target: Tensor
     Args:
         f0: start GP states `b x d_f`; actions `b x M x d_u`.
         target: GP-state target, `b x d_f` or `d_f`.
-        q, q_final: diagonals of Q and Q_T, `d_f`; r: diagonal of R, `d_u`.
+        Q, Q_T: diagonals of Q and Q_T, `d_f`; R: diagonal of R, `d_u`.
 
     Returns:
         `b`.
     """
-    states, _ = mean_rollout(model, f0, actions)
+    states, _ = model.mean_rollout(f0, actions)
     err = states - (target[:, None] if target.ndim == 2 else target)
-    running = (err[:, :-1] ** 2 * q).sum((-1, -2)) + (actions**2 * r).sum((-1, -2))
-    return running + (err[:, -1] ** 2 * q_final).sum(-1)
+    running = (err[:, :-1] ** 2 * Q).sum((-1, -2)) + (actions**2 * R).sum((-1, -2))
+    return running + (err[:, -1] ** 2 * Q_T).sum(-1)

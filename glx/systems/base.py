@@ -6,16 +6,10 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 
-import numpy as np
 import torch
 from torch import Tensor
 
-DTYPE = torch.float64
-
-
-def as_tensor(values: Sequence[float] | Tensor | np.ndarray) -> Tensor:
-    """A float64 copy of ``values`` (lists from configs, arrays, tensors)."""
-    return torch.as_tensor(np.asarray(values, dtype=np.float64)).clone()
+from glx.types import DTYPE, as_tensor
 
 
 def wrap_angle(theta: Tensor) -> Tensor:
@@ -38,8 +32,11 @@ class System(ABC):
       the exploration grid (eq. 25) is laid and free states of the planner (x*, x̄0)
       are bounded. ``from_box`` maps them back, differentiably.
 
-    Subclasses set the names and implement ``step``, ``features``, ``to_box`` and
-    ``from_box``; everything else has a generic implementation here.
+    **What a subclass provides.** It sets the three name tuples (class or instance
+    attributes) before calling this constructor, and implements ``step``,
+    ``features``, ``to_box`` and ``from_box``; everything else has a generic
+    implementation here. A system whose simulator keeps internal state between
+    steps (MuJoCo's joint state) overrides ``_rollout`` rather than ``rollout``.
 
     Args:
         u_min, u_max: action bounds, `d_u` each; ``u_min < u_max`` elementwise.
@@ -163,6 +160,18 @@ class System(ABC):
             self._feature_bounds = self._compute_feature_bounds()
         return self._feature_bounds
 
+    def normalising_scale(self, ignored: Sequence[int] = ()) -> Tensor:
+        """Half the range of each GP-state dimension over the evaluation box, `d_f`.
+
+        The unit in which distances to a target and the reach cost's weights are
+        measured. Dimensions in ``ignored`` (those a model leaves out of its input)
+        get an infinite scale: they contribute nothing to a distance or a cost.
+        """
+        lo, hi = self.feature_bounds()
+        scale = (hi - lo) / 2
+        scale[list(ignored)] = float("inf")
+        return scale
+
     def _compute_feature_bounds(self) -> tuple[Tensor, Tensor]:
         gen = torch.Generator().manual_seed(0)
         q = self.box_low + (self.box_high - self.box_low) * torch.rand(
@@ -194,14 +203,17 @@ class System(ABC):
         """
         single = actions.ndim == 2
         actions = actions[None] if single else actions
-        b = actions.shape[0]
-        x = self.x0.expand(b, -1) if x_start is None else x_start
+        x = self.x0.expand(actions.shape[0], -1) if x_start is None else x_start
+        out = self._rollout(actions, x.to(DTYPE))
+        return out[0] if single else out
+
+    def _rollout(self, actions: Tensor, x: Tensor) -> Tensor:
+        """Batched rollout: actions `B x H x d_u` from states `B x d_x`."""
         states = [x]
         for t in range(actions.shape[1]):
             x = self.step(x, actions[:, t])
             states.append(x)
-        out = torch.stack(states, dim=1)
-        return out[0] if single else out
+        return torch.stack(states, dim=1)
 
     def test_trajectories(
         self, n: int, length: int, seed: int
