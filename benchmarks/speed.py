@@ -110,7 +110,7 @@ def bench_mujoco(repeats: int) -> list[str]:
     physics = dm_mujoco.Physics.from_xml_path(str(sys.xml_path))
 
     def raw():
-        sys.joint_step(qpos, qvel, u)
+        sys.sim.step(qpos, qvel, u)
 
     def dm():
         for b in range(len(qpos)):

@@ -6,6 +6,7 @@ defaults:
   - model: exact_gp
   - planner: lbfgsb
   - method: iglob
+  - override hydra/help: glx   # `python -m glx --help` (conf/hydra/help/glx.yaml)
 
 seed: 0
 resume: false        # continue a run dir from its last completed iteration

@@ -10,7 +10,7 @@ from omegaconf import DictConfig
 os.environ.setdefault("MUJOCO_GL", "disable")
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+@hydra.main(version_base="1.3", config_path="pkg://glx.conf", config_name="config")
 def main(cfg: DictConfig) -> None:
     from glx.run import run
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import resource
 import time
 from collections.abc import Iterator
@@ -13,6 +14,7 @@ from typing import Any
 from torch.utils.tensorboard import SummaryWriter
 
 PHASES = ("fit", "plan", "execute", "evaluate")
+log = logging.getLogger("glx.run")
 
 
 @contextmanager
@@ -71,6 +73,7 @@ class RunLogger:
         self.writer = SummaryWriter(log_dir=str(self.dir / "tb"))
 
     def log(self, record: dict[str, Any]) -> None:
+        """Append one iteration's record; print its summary line to the run's log."""
         step = int(record["iteration"])
         self.records.append(record)
         with self.metrics_path.open("a") as fh:
@@ -79,9 +82,19 @@ class RunLogger:
             if tag != "iteration":
                 self.writer.add_scalar(tag, value, step)
         self.writer.flush()
+        if step > 0:
+            t = record["time"]
+            log.info("iter %d n=%d onestep_rmse=%s longterm_rmse=%s explore=%.3g "
+                     "entropy=%.2f plan=%.1fs fit=%.1fs", step, record["n_samples"],
+                     _fmt(record["onestep_rmse"]), _fmt(record["longterm_rmse"]),
+                     record["exploration_ratio"], record["entropy_sum"], t["plan"], t["fit"])
 
-    def hparams(self, hparams: dict[str, Any], final: dict[str, Any]) -> None:
-        """Run-level hyperparameters with the final metrics, in this run's folder."""
+    def hparams(self, hparams: dict[str, Any]) -> None:
+        """Run-level hyperparameters with the last record's final metrics, in this run."""
+        if not self.records:
+            return
+        final = {k: self.records[-1][k] for k in ("onestep_rmse", "longterm_rmse",
+                                                   "exploration_ratio")}
         self.writer.add_hparams({k: v for k, v in hparams.items()
                                  if isinstance(v, int | float | str | bool)},
                                 {f"final/{k}": v for k, v in flatten(final).items()},
@@ -89,6 +102,10 @@ class RunLogger:
 
     def close(self) -> None:
         self.writer.close()
+
+
+def _fmt(values: dict[str, float]) -> str:
+    return "{" + ", ".join(f"{k}: {v:.3g}" for k, v in values.items()) + "}"
 
 
 def read_metrics(path: str | Path) -> list[dict[str, Any]]:

@@ -25,6 +25,8 @@ log = logging.getLogger(__name__)
 
 
 class Components(NamedTuple):
+    """What ``build`` makes from a config."""
+
     system: System
     model: DynamicsModel
     method: Method
@@ -74,7 +76,7 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
     the Hydra run dir). With ``resume=true`` a run continues after its last
     completed iteration.
     """
-    out = Path(output_dir) if output_dir is not None else _hydra_output_dir()
+    out = Path(output_dir) if output_dir is not None else rundir.hydra_output_dir()
     out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(int(cfg.seed))
     np.random.seed(int(cfg.seed) % 2**32)
@@ -85,27 +87,17 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
     init_seed, method_seed = _seeds(int(cfg.seed))
     method_gen = torch.Generator().manual_seed(method_seed)
     data = Transitions(system.d_x, system.d_u)
-    ckpt_path = out / rundir.CHECKPOINT
-    resume = bool(cfg.resume) and ckpt_path.exists()
-    start = 1
-    if resume:
-        ckpt = rundir.load_checkpoint(ckpt_path)
-        data.load_state_dict(ckpt["data"])
-        method_gen.set_state(ckpt["method_generator"])
-        start = int(ckpt["iteration"]) + 1
-        log.info("resuming %s after iteration %d", out, start - 1)
-    else:
-        if cfg.resume:
-            log.info("resume=true but %s has no checkpoint: starting afresh", out)
-        # D_init: one random rollout from x0, shared by all methods of a seed.
+    done = rundir.restore(out, data, method_gen) if cfg.resume else None
+    if done is None:  # D_init: one random rollout from x0, shared by all methods of a seed
         init_gen = torch.Generator().manual_seed(init_seed)
         actions = system.sample_actions(int(cfg.rollout_length), init_gen)
         data.append(system.rollout(actions), actions, 0)
         data.save(out / rundir.DATA)
-    logger = RunLogger(out, keep_before=start if resume else None)
+    logger = RunLogger(out, keep_before=None if done is None else done + 1)
     try:
-        _loop(cfg, out, system, model, method, evaluator, data, method_gen, logger, start,
-              eval_initial=bool(cfg.eval_initial) and not resume)
+        _loop(cfg, out, system, model, method, evaluator, data, method_gen, logger,
+              start=1 if done is None else done + 1,
+              eval_initial=bool(cfg.eval_initial) and done is None)
     finally:
         logger.close()
     return logger.records
@@ -150,24 +142,6 @@ def _loop(cfg: DictConfig, out: Path, system: System, model: DynamicsModel, meth
                     "peak_rss_mb": peak_rss_mb()})
         model.save(out / rundir.MODEL)
         rundir.save_checkpoint(out / rundir.CHECKPOINT, i, data, method_gen)
-        log.info("iter %d/%d n=%d onestep_rmse=%s longterm_rmse=%s explore=%.3g "
-                 "entropy=%.2f plan=%.1fs fit=%.1fs", i, n_iter, len(data),
-                 _fmt(metrics["onestep_rmse"]), _fmt(metrics["longterm_rmse"]),
-                 metrics["exploration_ratio"], entropy, times.get("plan", 0.0),
-                 times.get("fit", 0.0))
         times = {}
-    if logger.records:
-        logger.hparams({"seed": int(cfg.seed), "method": cfg.method._target_,
-                        "system": cfg.system._target_, "n_iter": n_iter},
-                       {k: logger.records[-1][k] for k in ("onestep_rmse", "longterm_rmse",
-                                                           "exploration_ratio")})
-
-
-def _fmt(values: dict[str, float]) -> str:
-    return "{" + ", ".join(f"{k}: {v:.3g}" for k, v in values.items()) + "}"
-
-
-def _hydra_output_dir() -> Path:
-    from hydra.core.hydra_config import HydraConfig
-
-    return Path(HydraConfig.get().runtime.output_dir)
+    logger.hparams({"seed": int(cfg.seed), "method": cfg.method._target_,
+                    "system": cfg.system._target_, "n_iter": n_iter})

@@ -7,6 +7,7 @@ A run dir (``outputs/runs/...``) holds ``config.yaml`` (the resolved config),
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -18,6 +19,14 @@ from glx.models.base import DynamicsModel
 from glx.systems.base import System
 
 CONFIG, CHECKPOINT, DATA, MODEL = "config.yaml", "checkpoint.pt", "data.npz", "model.pt"
+log = logging.getLogger("glx.run")
+
+
+def hydra_output_dir() -> Path:
+    """The run dir Hydra made for this job."""
+    from hydra.core.hydra_config import HydraConfig
+
+    return Path(HydraConfig.get().runtime.output_dir)
 
 
 def save_checkpoint(path: Path, iteration: int, data: Transitions,
@@ -30,6 +39,23 @@ def save_checkpoint(path: Path, iteration: int, data: Transitions,
 def load_checkpoint(path: Path) -> dict[str, Any]:
     """The dict written by ``save_checkpoint`` (``torch.load(weights_only=True)``)."""
     return torch.load(path, weights_only=True)
+
+
+def restore(out: Path, data: Transitions, method_generator: torch.Generator) -> int | None:
+    """Load ``out``'s checkpoint into ``data`` and the generator.
+
+    Returns:
+        The last completed iteration, or ``None`` when there is no checkpoint.
+    """
+    path = out / CHECKPOINT
+    if not path.exists():
+        log.info("resume=true but %s has no checkpoint: starting afresh", out)
+        return None
+    ckpt = load_checkpoint(path)
+    data.load_state_dict(ckpt["data"])
+    method_generator.set_state(ckpt["method_generator"])
+    log.info("resuming %s after iteration %d", out, int(ckpt["iteration"]))
+    return int(ckpt["iteration"])
 
 
 class LoadedRun(NamedTuple):

@@ -7,7 +7,6 @@ import math
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -90,10 +89,26 @@ def test_command_line_entry_point(tmp_path):
         [sys.executable, "-m", "glx", f"hydra.run.dir={tmp_path}", "method=random",
          *[o for o in SHRINK if not o.startswith("n_iter")], "n_iter=1"],
         capture_output=True, text=True, env=env, timeout=300,
-        cwd=Path(__file__).resolve().parents[1])
+        cwd=tmp_path)  # configs come from the installed package, not the cwd
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert len(read_metrics(tmp_path / "metrics.jsonl")) == 1
     assert (tmp_path / ".hydra" / "config.yaml").exists()
+
+
+def test_load_run_gives_back_the_system_model_and_config(small_cfg, tmp_path):
+    import glx
+    from glx.systems import CartPole
+    run(small_cfg("method=sepa", "n_iter=1"), output_dir=tmp_path)
+    system, model, cfg = glx.load_run(tmp_path)
+    assert isinstance(system, CartPole) and cfg.method._target_ == "glx.methods.Sepa"
+    data = np.load(tmp_path / "data.npz")
+    assert model.n_train == len(data["u"]) == 16
+    # the loaded model is the one the run scored: its one-step RMSE is reproduced
+    _, _, _, evaluator = build(cfg)
+    assert evaluator.onestep(model)[0] == read_metrics(tmp_path / "metrics.jsonl")[-1][
+        "onestep_rmse"]
+    with pytest.raises(FileNotFoundError, match="not a finished glx run dir"):
+        glx.load_run(tmp_path / "nope")
 
 
 def test_build_passes_runtime_sizes(small_cfg):

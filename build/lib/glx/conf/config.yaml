@@ -1,0 +1,33 @@
+# glx: one active-learning run. Groups: system/ model/ method/ planner/.
+defaults:
+  - glx_schema   # typed schema (glx/config.py): wrong types fail at composition
+  - _self_
+  - system: cartpole
+  - model: exact_gp
+  - planner: lbfgsb
+  - method: iglob
+
+seed: 0
+resume: false        # continue a run dir from its last completed iteration
+eval_initial: false  # also score the D_init model, as iteration 0
+progress: true       # tqdm bar over iterations
+torch_threads: 1     # intra-op threads; the GP matrices are small (see README, Speed)
+
+# Evaluation (paper §IV.B); each system file overrides the entries that differ.
+evaluation:
+  n_onestep: 1250            # N1: uniform one-step samples of the box (eqs. 20, 21)
+  longterm_steps: 10         # K: steps of each long-term mean rollout (eqs. 22-24)
+  n_trajectories: 6          # N2: fixed test trajectories
+  trajectory_length: 60      # steps of each test trajectory
+  starts_per_trajectory: 10  # N3: start states on each test trajectory
+  seed: 2022                 # the evaluation data depend on this seed alone
+  mape_eps: 1.0e-6           # floor of |true| in MAPE (eqs. 21, 24)
+
+hydra:
+  run:
+    dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${hydra:runtime.choices.method}_${hydra:runtime.choices.system}_seed${seed}
+  sweep:
+    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}_${hydra:runtime.choices.method}_${hydra:runtime.choices.system}_seed${seed}
+  job:
+    chdir: false

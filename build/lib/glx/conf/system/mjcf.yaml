@@ -1,0 +1,29 @@
+# @package _global_
+# Your own MJCF model (hinge/slide joints, motors with ctrlrange):
+#   python -m glx system=mjcf system.xml_path=/path/to/model.xml method=iglob
+# State [cos, sin of hinge angles; slide positions; joint velocities]; bounds from
+# ctrlrange; dt = timestep * frame_skip. Set the box, grid and horizons to your model.
+system:
+  _target_: glx.systems.MjcfSystem
+  xml_path: ???
+  frame_skip: 1
+  x0_qpos: null          # default: the model's qpos0, at rest
+  velocity_limit: 10.0   # box for joint velocities
+  slide_limit: 1.0       # box for unlimited slide joints
+  box_low: null          # or a list over [qpos, qvel]
+  box_high: null
+  grid_dims: null        # default: every box coordinate
+  grid_bins: 10
+
+n_iter: 5
+rollout_length: 41
+
+evaluation:   # paper §IV.B; the rest as in config.yaml
+  n_onestep: 1000
+  n_trajectories: 4
+
+horizons:
+  sepa: {M: 40}
+  info: {T: 41}
+  glob: {M: 30, T: 10}
+  iglob: {M: 31, T: 10}

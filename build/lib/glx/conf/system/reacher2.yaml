@@ -1,0 +1,22 @@
+# @package _global_
+# The modified Reacher-v2 (§IV.A.2): ctrlrange ±0.2, dt 0.01 s, one MuJoCo step per action.
+system:
+  _target_: glx.systems.Reacher2
+  xml_path: reacher2
+  frame_skip: 1
+  speed_limit: 15.0            # vx, vy in [-15, 15]
+  joint_velocity_limit: 40.0   # joint-space sampling of one-step states (see Reacher2)
+  grid_bins: [20, 20, 10, 10]  # (θ1, θ2, vx, vy)
+
+n_iter: 6
+rollout_length: 61
+
+evaluation:   # paper §IV.B; the rest as in config.yaml
+  longterm_steps: 20
+  trajectory_length: 100
+
+horizons:
+  sepa: {M: 60}
+  info: {T: 61}
+  glob: {M: 50, T: 10}
+  iglob: {M: 51, T: 10}

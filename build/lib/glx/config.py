@@ -1,0 +1,60 @@
+"""Typed schema behind ``conf/config.yaml``, so a wrong type fails at composition.
+
+The schema states types only: every value lives in the YAML files (``conf/``),
+so each default has one home. The component groups (``system``, ``model``,
+``method``, ``planner``) stay open (``Any``): each is checked by its class's
+constructor, before any work starts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+
+@dataclass
+class EvaluationConfig:
+    """Evaluation settings (paper §IV.B); see ``glx.evaluation.Evaluator``."""
+
+    n_onestep: int = MISSING
+    longterm_steps: int = MISSING
+    n_trajectories: int = MISSING
+    trajectory_length: int = MISSING
+    starts_per_trajectory: int = MISSING
+    seed: int = MISSING
+    mape_eps: float = MISSING
+
+
+@dataclass
+class Horizon:
+    """One method's entry of Table 1: ``M`` (steering steps) and/or ``T`` (exploration)."""
+
+    M: int | None = None
+    T: int | None = None
+
+
+@dataclass
+class GlxConfig:
+    """A run: the four component groups, Table 1's horizons and the loop settings."""
+
+    system: Any = MISSING
+    model: Any = MISSING
+    method: Any = MISSING
+    planner: Any = MISSING
+    horizons: dict[str, Horizon] = field(default_factory=dict)
+    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    seed: int = MISSING
+    n_iter: int = MISSING
+    rollout_length: int = MISSING
+    resume: bool = MISSING
+    eval_initial: bool = MISSING
+    progress: bool = MISSING
+    torch_threads: int | None = MISSING
+
+
+def register() -> None:
+    """Register the schema as ``glx_schema`` (used by ``conf/config.yaml``)."""
+    ConfigStore.instance().store(name="glx_schema", node=GlxConfig)

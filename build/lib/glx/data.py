@@ -1,0 +1,74 @@
+"""The transition buffer of a run: every ``(x_t, u_t, x_{t+1})`` with its iteration.
+
+Written by the loop after every rollout (``data.npz`` in the run dir) and read by
+anything that inspects a run (``Transitions.load``, ``glx.load_run``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from glx.types import DTYPE
+
+FIELDS = ("x", "u", "x_next", "iteration")
+
+
+class Transitions:
+    """All transitions collected so far, in system coordinates.
+
+    Attributes:
+        x, x_next: states before and after each transition, `N x d_x`.
+        u: actions, `N x d_u`.
+        iteration: the iteration that collected each transition, `N`
+            (0 = the random initial data D_init).
+    """
+
+    def __init__(self, d_x: int, d_u: int) -> None:
+        self.x = torch.empty(0, d_x, dtype=DTYPE)
+        self.u = torch.empty(0, d_u, dtype=DTYPE)
+        self.x_next = torch.empty(0, d_x, dtype=DTYPE)
+        self.iteration = torch.empty(0, dtype=torch.long)
+
+    def __len__(self) -> int:
+        return len(self.u)
+
+    def append(self, states: Tensor, actions: Tensor, iteration: int) -> None:
+        """Add one rollout: visited states `(H+1) x d_x` and its actions `H x d_u`."""
+        if len(states) != len(actions) + 1:
+            raise ValueError(f"a rollout of {len(actions)} actions visits {len(actions) + 1} "
+                             f"states, got {len(states)}")
+        self.x = torch.cat([self.x, states[:-1]])
+        self.u = torch.cat([self.u, actions])
+        self.x_next = torch.cat([self.x_next, states[1:]])
+        self.iteration = torch.cat(
+            [self.iteration, torch.full((len(actions),), iteration, dtype=torch.long)])
+
+    def visited(self) -> Tensor:
+        """Every state visited so far: x0 and all next states, `(N+1) x d_x`."""
+        # every rollout starts at x0, so the first start stands for all of them
+        return torch.cat([self.x[:1], self.x_next]) if len(self) else self.x
+
+    # ---------------------------------------------------------- persistence
+    def state_dict(self) -> dict[str, Tensor]:
+        return {name: getattr(self, name) for name in FIELDS}
+
+    def load_state_dict(self, state: dict[str, Tensor]) -> None:
+        for name in FIELDS:
+            setattr(self, name, state[name])
+
+    def save(self, path: str | Path) -> None:
+        """Write ``data.npz`` (arrays ``x``, ``u``, ``x_next``, ``iteration``)."""
+        np.savez(path, **{k: v.numpy() for k, v in self.state_dict().items()})
+
+    @classmethod
+    def load(cls, path: str | Path) -> Transitions:
+        """Read a ``data.npz`` written by ``save``."""
+        with np.load(path) as npz:
+            state = {k: torch.from_numpy(npz[k]) for k in FIELDS}
+        data = cls(state["x"].shape[1], state["u"].shape[1])
+        data.load_state_dict(state)
+        return data

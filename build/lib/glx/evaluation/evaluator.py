@@ -1,0 +1,92 @@
+"""Scores a fitted model on fixed evaluation data (paper §IV.B)."""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from glx.evaluation.metrics import exploration_ratio, mape, rmse
+from glx.models.base import DynamicsModel
+from glx.systems.base import System
+
+
+class Evaluator:
+    """One-step and long-term accuracy, exploration ratio.
+
+    The evaluation data are drawn once, from ``seed`` alone (never the run's
+    seed), so every method and every seed is scored on the same samples.
+
+    Args:
+        system: the true system.
+        n_onestep: ``N1``, uniform samples of the evaluation box and actions (eqs. 20-21).
+        longterm_steps: ``K``, steps of each long-term mean rollout (eq. 22).
+        n_trajectories: ``N2``, fixed test trajectories.
+        trajectory_length: steps of each test trajectory (>= ``longterm_steps``).
+        starts_per_trajectory: ``N3``, random start states on each trajectory.
+        seed: seed of the evaluation data.
+        mape_eps: floor of ``|true|`` in MAPE (see ``metrics.mape``).
+    """
+
+    def __init__(self, system: System, *, n_onestep: int, longterm_steps: int,
+                 n_trajectories: int, trajectory_length: int, starts_per_trajectory: int,
+                 seed: int = 2022, mape_eps: float = 1e-6) -> None:
+        k = int(longterm_steps)
+        for name, v in [("n_onestep", n_onestep), ("longterm_steps", longterm_steps),
+                        ("n_trajectories", n_trajectories),
+                        ("starts_per_trajectory", starts_per_trajectory)]:
+            if int(v) < 1:
+                raise ValueError(f"evaluation.{name} must be >= 1, got {v}")
+        if trajectory_length < k:
+            raise ValueError(f"evaluation.trajectory_length ({trajectory_length}) must be >= "
+                             f"evaluation.longterm_steps ({k})")
+        self.system, self.longterm_steps, self.mape_eps = system, k, mape_eps
+        self.names = system.feature_names
+        gen = torch.Generator().manual_seed(seed)
+        x = system.sample_states(n_onestep, gen)
+        u = system.sample_actions(n_onestep, gen)
+        self.onestep_f, self.onestep_u = system.features(x), u
+        self.onestep_true = system.features(system.step(x, u))
+        states, actions = system.test_trajectories(n_trajectories, trajectory_length, seed + 1)
+        starts = torch.randint(0, trajectory_length - k + 1,
+                               (n_trajectories, starts_per_trajectory), generator=gen)
+        traj = torch.arange(n_trajectories)[:, None].expand_as(starts).reshape(-1)
+        starts = starts.reshape(-1)
+        steps = starts[:, None] + torch.arange(k)
+        self.longterm_f0 = system.features(states[traj, starts])
+        self.longterm_u = actions[traj[:, None], steps]  # S x K x d_u
+        self.longterm_true = system.features(states[traj, starts + k])
+        self.grid_idx = [system.box_names.index(d) for d in system.grid_dims]
+
+    def _named(self, values: Tensor) -> dict[str, float]:
+        return {n: float(v) for n, v in zip(self.names, values, strict=True)}
+
+    @torch.no_grad()
+    def onestep(self, model: DynamicsModel) -> tuple[dict, dict]:
+        """One-step RMSE (eq. 20) and MAPE (eq. 21) per GP-state dimension."""
+        mean, _ = model.predict(self.onestep_f, self.onestep_u)
+        return (self._named(rmse(mean, self.onestep_true)),
+                self._named(mape(mean, self.onestep_true, self.mape_eps)))
+
+    @torch.no_grad()
+    def longterm(self, model: DynamicsModel) -> tuple[dict, dict]:
+        """K-step mean rollouts (eq. 22); their RMSE (eq. 23) and MAPE (eq. 24)."""
+        f = self.longterm_f0
+        for k in range(self.longterm_steps):  # only the last state is scored
+            f, _ = model.predict(f, self.longterm_u[:, k])
+        return (self._named(rmse(f, self.longterm_true)),
+                self._named(mape(f, self.longterm_true, self.mape_eps)))
+
+    def exploration(self, states: Tensor) -> float:
+        """Exploration ratio (eq. 25) of visited states `N x d_x`."""
+        s = self.system
+        q = s.to_box(states)[:, self.grid_idx]
+        return exploration_ratio(q, s.box_low[self.grid_idx], s.box_high[self.grid_idx],
+                                 s.grid_bins)
+
+    def __call__(self, model: DynamicsModel, visited: Tensor) -> dict:
+        """All accuracy metrics and the exploration ratio, as a JSON-ready dict."""
+        one_rmse, one_mape = self.onestep(model)
+        long_rmse, long_mape = self.longterm(model)
+        return {"onestep_rmse": one_rmse, "onestep_mape": one_mape,
+                "longterm_rmse": long_rmse, "longterm_mape": long_mape,
+                "exploration_ratio": self.exploration(visited)}

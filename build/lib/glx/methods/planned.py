@@ -1,0 +1,145 @@
+"""Shared pieces of the model-based methods: the three planning problems of §III."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import Tensor
+
+from glx.methods.base import Method, check_horizon
+from glx.models.base import DynamicsModel
+from glx.planning.base import Planner, PlanResult
+from glx.planning.objectives import point_entropy, reach_cost, trajectory_entropy
+from glx.systems.base import System
+from glx.types import DTYPE
+
+Weight = float | Sequence[float]
+
+
+class PlannedMethod(Method):
+    """A method that plans through the GP with a ``Planner``.
+
+    Its config names the planner, ``planner: ${planner}``, so the ``planner=``
+    group (and overrides such as ``planner.restarts=4``) configures it.
+
+    Args:
+        planner: the optimiser.
+        Q, R, Q_T: weights of the reach cost (eqs. 14, 18). A scalar ``w`` means
+            ``w * diag(1 / s_i^2)``, with ``s_i`` the half-range of GP-state (or
+            action) dimension ``i`` over the evaluation box, so the cost is measured
+            in normalised units; a list gives that diagonal's multipliers per
+            dimension. GP-state dimensions the model leaves out of its input
+            (invariant dimensions) get weight 0: the target says nothing there.
+    """
+
+    def __init__(self, *, planner: Planner, Q: Weight = 1.0, R: Weight = 0.01,
+                 Q_T: Weight = 10.0) -> None:
+        if planner is None:
+            raise ValueError(f"{type(self).__name__} needs a planner (planner=lbfgsb)")
+        self.planner = planner
+        self.Q, self.R, self.Q_T = Q, R, Q_T
+
+    # ------------------------------------------------------------- helpers
+    @staticmethod
+    def _diag(w: Weight, scale: Tensor, name: str) -> Tensor:
+        w_t = torch.as_tensor(w, dtype=DTYPE)
+        if w_t.ndim == 0:
+            w_t = w_t.expand_as(scale)
+        if w_t.shape != scale.shape or bool((w_t < 0).any()):
+            raise ValueError(f"method.{name} must be a non-negative scalar or a list of "
+                             f"{scale.numel()} weights, got {w}")
+        return w_t / scale**2
+
+    def weights(self, system: System, model: DynamicsModel) -> tuple[Tensor, Tensor, Tensor]:
+        """Diagonals of Q, R and Q_T."""
+        scale = system.normalising_scale(model.ignored_inputs)
+        uscale = (system.u_max - system.u_min) / 2
+        return (self._diag(self.Q, scale, "Q"), self._diag(self.R, uscale, "R"),
+                self._diag(self.Q_T, scale, "Q_T"))
+
+    def _action_box(self, system: System, n: int) -> tuple[Tensor, Tensor]:
+        return system.u_min.repeat(n), system.u_max.repeat(n)
+
+    # ------------------------------------------------------------ problems
+    def informative_point(self, model: DynamicsModel, system: System,
+                          gen: torch.Generator) -> tuple[Tensor, Tensor, PlanResult]:
+        """``z* = argmax H[f(z)]`` over the evaluation box and action bounds (eqs. 10, 12).
+
+        Returns:
+            ``(x*, u*, result)`` with ``x*`` in system coordinates.
+        """
+        nb = len(system.box_names)
+        alo, ahi = self._action_box(system, 1)
+
+        def objective(z: Tensor) -> Tensor:
+            f = system.features(system.from_box(z[:, :nb]))
+            return -point_entropy(model, f, z[:, nb:])
+
+        res = self.planner.minimize(objective, torch.cat([system.box_low, alo]),
+                                    torch.cat([system.box_high, ahi]), gen)
+        return system.from_box(res.x[:nb]), res.x[nb:], res
+
+    def informative_trajectory(self, model: DynamicsModel, system: System, T: int,
+                               gen: torch.Generator, f0: Tensor | None = None
+                               ) -> tuple[Tensor | None, Tensor, PlanResult]:
+        """Maximise the entropy sum along a T-step mean rollout (eqs. 11, 16, 17).
+
+        Args:
+            f0: fixed start GP state (eqs. 11, 16); ``None`` makes the start state
+                a decision variable bounded by the evaluation box (eq. 17).
+
+        Returns:
+            ``(x̄0, actions T x d_u, result)``; ``x̄0`` (system coordinates) is
+            ``None`` when ``f0`` was given.
+        """
+        nb = 0 if f0 is not None else len(system.box_names)
+        alo, ahi = self._action_box(system, T)
+        lower, upper = alo, ahi
+        if f0 is None:
+            lower, upper = torch.cat([system.box_low, alo]), torch.cat([system.box_high, ahi])
+
+        def objective(z: Tensor) -> Tensor:
+            start = (f0.expand(len(z), -1) if f0 is not None
+                     else system.features(system.from_box(z[:, :nb])))
+            return -trajectory_entropy(model, start, z[:, nb:].reshape(len(z), T, -1))
+
+        res = self.planner.minimize(objective, lower, upper, gen)
+        x_bar = system.from_box(res.x[:nb]) if f0 is None else None
+        return x_bar, res.x[nb:].reshape(T, -1), res
+
+    def steer(self, model: DynamicsModel, system: System, target: Tensor, M: int,
+              gen: torch.Generator) -> tuple[Tensor, PlanResult]:
+        """Actions ``u_0..u_{M-1}`` driving the GP mean from ``x0`` to ``target`` (eqs. 14, 18).
+
+        Args:
+            target: system-coordinate target state, `d_x`.
+
+        Returns:
+            ``(actions M x d_u, result)``.
+        """
+        Q, R, Q_T = self.weights(system, model)
+        f0 = system.features(system.x0)
+        f_target = system.features(target).detach()
+
+        def objective(z: Tensor) -> Tensor:
+            return reach_cost(model, f0.expand(len(z), -1), z.reshape(len(z), M, -1),
+                              f_target, Q, R, Q_T)
+
+        lower, upper = self._action_box(system, M)
+        zero = torch.zeros(1, lower.numel(), dtype=DTYPE)
+        res = self.planner.minimize(objective, lower, upper, gen, initial=zero)
+        return res.x.reshape(M, -1), res
+
+
+class GlobalLocalMethod(PlannedMethod):
+    """Global search, ``M`` steering steps and ``T`` local exploration steps (§III.B-C).
+
+    The common shape of Glob (Algorithm 1) and iGlob (Algorithm 2); a new
+    global-local variant subclasses it and implements ``propose``.
+    """
+
+    def __init__(self, *, M: int, T: int, planner: Planner, Q: Weight = 1.0,
+                 R: Weight = 0.01, Q_T: Weight = 10.0) -> None:
+        super().__init__(planner=planner, Q=Q, R=R, Q_T=Q_T)
+        self.M, self.T = check_horizon("M", M), check_horizon("T", T)

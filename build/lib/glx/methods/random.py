@@ -1,0 +1,28 @@
+"""Uniform random exploration: the baseline that needs no model."""
+
+from __future__ import annotations
+
+import torch
+
+from glx.methods.base import Method, Proposal, check_horizon
+from glx.models.base import DynamicsModel
+from glx.systems.base import System
+
+
+class Random(Method):
+    """Actions drawn uniformly from the action bounds, ignoring the model.
+
+    Args:
+        rollout_length: actions per iteration (Table 1's per-iteration sample count).
+    """
+
+    def __init__(self, *, rollout_length: int) -> None:
+        self._rollout_length = check_horizon("rollout_length", rollout_length)
+
+    @property
+    def rollout_length(self) -> int:
+        return self._rollout_length
+
+    def propose(self, model: DynamicsModel, system: System,
+                generator: torch.Generator) -> Proposal:
+        return Proposal(actions=system.sample_actions(self.rollout_length, generator))

@@ -1,0 +1,35 @@
+"""Sepa: separated search and control (paper §III.A.1, after Buisson-Fenet et al.)."""
+
+from __future__ import annotations
+
+import torch
+
+from glx.methods.base import Proposal, check_horizon
+from glx.methods.planned import PlannedMethod, Weight
+from glx.models.base import DynamicsModel
+from glx.planning.base import Planner
+from glx.systems.base import System
+
+
+class Sepa(PlannedMethod):
+    """Find ``z* = (x*, u*)`` by eq. 10, steer to ``x*`` in ``M`` steps (eq. 14 form), apply ``u*``.
+
+    Executes ``M + 1`` actions.
+    """
+
+    def __init__(self, *, M: int, planner: Planner, Q: Weight = 1.0, R: Weight = 0.01,
+                 Q_T: Weight = 10.0) -> None:
+        super().__init__(planner=planner, Q=Q, R=R, Q_T=Q_T)
+        self.M = check_horizon("M", M)
+
+    @property
+    def rollout_length(self) -> int:
+        return self.M + 1
+
+    def propose(self, model: DynamicsModel, system: System,
+                generator: torch.Generator) -> Proposal:
+        x_star, u_star, point = self.informative_point(model, system, generator)
+        steer, reach = self.steer(model, system, x_star, self.M, generator)
+        return Proposal(actions=torch.cat([steer, u_star[None]]), target=x_star,
+                        info={**point.summary("point"), **reach.summary("steer"),
+                              "entropy_target": -point.fval})

@@ -1,0 +1,169 @@
+"""The ``DynamicsModel`` base: a probabilistic one-step model in GP-state coordinates."""
+
+from __future__ import annotations
+
+import importlib
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import torch
+from torch import Tensor
+
+from glx.types import DTYPE, as_tensor
+
+if TYPE_CHECKING:
+    from glx.systems.base import System
+
+
+def gaussian_entropy(var: Tensor) -> Tensor:
+    """Differential entropy of independent Gaussians (eq. 8).
+
+    ``H = d/2 ln(2 pi e) + 1/2 sum_i ln var_i``; for one dimension this is eq. 10's
+    ``1/2 (1 + ln(2 pi var))``.
+
+    Args:
+        var: variances, `... x d`.
+
+    Returns:
+        `...`.
+    """
+    d = var.shape[-1]
+    return 0.5 * d * math.log(2 * math.pi * math.e) + 0.5 * var.log().sum(-1)
+
+
+class DynamicsModel(ABC):
+    """One-step model ``f(x_t, u_t) -> x_{t+1}`` in GP-state coordinates (paper §II.A).
+
+    **What a model receives.** The run builds a model as
+    ``instantiate(cfg.model, **model_kwargs(system))``: the keys of its own config
+    (``conf/model/<name>.yaml``) plus the sizes only the system knows, which this
+    base class's constructor takes and checks:
+
+    * ``input_low``, ``input_high``: fixed bounds of the GP input ``(GP state,
+      action)``, `d_f + d_u` each (the GP state over the evaluation box, the action
+      bounds), for scaling inputs with bounds that do not move as data grow;
+    * ``d_f``: the GP-state size;
+    * ``invariant_dims``: GP-state dimensions the dynamics do not depend on (a
+      model may leave them out of its input and says so in ``ignored_inputs``).
+
+    **What it does.** ``fit`` on transitions, then ``predict`` the next GP state of
+    a batch of GP states and actions, differentiably with respect to both
+    (planning shoots through ``predict``). Variances are per output dimension
+    (independent outputs, eq. 7) and are those of an *observation* (eq. 6 with
+    eq. 2's noise term).
+
+    **Persistence.** ``state`` returns everything needed to rebuild the fitted
+    model as tensors, lists and strings (loadable with ``weights_only=True``);
+    ``save`` writes it with the class's import path as ``_target_``, and
+    ``DynamicsModel.load`` dispatches on that path to the class's ``from_state``.
+    """
+
+    def __init__(self, *, input_low: Sequence[float] | Tensor,
+                 input_high: Sequence[float] | Tensor, d_f: int,
+                 invariant_dims: Sequence[int] = ()) -> None:
+        self.input_low, self.input_high = as_tensor(input_low), as_tensor(input_high)
+        self.d_f = int(d_f)
+        if self.input_low.shape != self.input_high.shape or self.input_low.numel() <= d_f:
+            raise ValueError("model input bounds must have d_f + d_u entries, got "
+                             f"{self.input_low.numel()} for d_f={d_f}")
+        if not bool((self.input_low < self.input_high).all()):
+            raise ValueError(f"model input bounds need low < high, got {self.input_low.tolist()}"
+                             f" and {self.input_high.tolist()}")
+        bad = [i for i in invariant_dims if not 0 <= i < d_f]
+        if bad:
+            raise ValueError(f"invariant_dims {bad} are not GP-state indices 0..{d_f - 1}")
+        self.invariant_dims = tuple(int(i) for i in invariant_dims)
+
+    #: GP-state dimensions left out of the model's input (a subset of invariant_dims).
+    ignored_inputs: tuple[int, ...] = ()
+
+    @abstractmethod
+    def fit(self, f: Tensor, u: Tensor, f_next: Tensor) -> None:
+        """Fit on transitions: GP states `N x d_f`, actions `N x d_u`, next `N x d_f`."""
+
+    @abstractmethod
+    def predict(self, f: Tensor, u: Tensor) -> tuple[Tensor, Tensor]:
+        """Predictive mean and variance of the next GP state.
+
+        Args:
+            f: GP states, `... x d_f`.
+            u: actions, `... x d_u`.
+
+        Returns:
+            ``(mean, var)``, each `... x d_f`; ``var`` is the variance of an
+            observation of the next state (eq. 6 with the kernel of eq. 2, so it
+            includes the noise variance).
+        """
+
+    @property
+    @abstractmethod
+    def n_train(self) -> int:
+        """Number of training transitions of the last fit (0 before any fit)."""
+
+    # ------------------------------------------------------- derived queries
+    def entropy(self, f: Tensor, u: Tensor) -> Tensor:
+        """Differential entropy of the prediction at ``(f, u)`` (eq. 8), `...`."""
+        _, var = self.predict(f, u)
+        return gaussian_entropy(var)
+
+    def mean_rollout(self, f0: Tensor, actions: Tensor) -> tuple[Tensor, Tensor]:
+        """Shoot through the predictive mean, ``x_{t+1} = mu(x_t, u_t)`` (eqs. 15, 22).
+
+        Args:
+            f0: start GP states, `b x d_f`.
+            actions: `b x H x d_u`.
+
+        Returns:
+            ``(states, var)``: visited GP states `b x (H+1) x d_f` (``f0`` first) and
+            the predictive variance at each ``(x_t, u_t)``, `b x H x d_f`.
+        """
+        f, states, variances = f0, [f0], []
+        for t in range(actions.shape[1]):
+            f, var = self.predict(f, actions[:, t])
+            states.append(f)
+            variances.append(var)
+        return torch.stack(states, dim=1), torch.stack(variances, dim=1)
+
+    # ----------------------------------------------------------- persistence
+    @abstractmethod
+    def state(self) -> dict[str, Any]:
+        """The fitted model as tensors, lists and strings (see the class docstring)."""
+
+    @classmethod
+    @abstractmethod
+    def from_state(cls, state: dict[str, Any]) -> DynamicsModel:
+        """Rebuild a model from ``state()``, predicting exactly as the saved one did."""
+
+    def save(self, path: str | Path) -> None:
+        """Write ``state()`` with this class's import path, for ``DynamicsModel.load``."""
+        cls = type(self)
+        torch.save({"_target_": f"{cls.__module__}.{cls.__qualname__}", **self.state()}, path)
+
+    @staticmethod
+    def load(path: str | Path) -> DynamicsModel:
+        """Load a model file written by ``save`` (``torch.load(weights_only=True)``).
+
+        The class is imported from the file's ``_target_``; no refit happens.
+        """
+        state = torch.load(path, weights_only=True)
+        target = state.get("_target_") if isinstance(state, dict) else None
+        if not isinstance(target, str) or "." not in target:
+            raise ValueError(f"{path}: not a glx model file (no _target_ naming its class)")
+        module, _, name = target.rpartition(".")
+        cls = getattr(importlib.import_module(module), name, None)
+        if not (isinstance(cls, type) and issubclass(cls, DynamicsModel)):
+            raise ValueError(f"{path}: _target_ {target!r} is not a DynamicsModel class")
+        return cls.from_state({k: v for k, v in state.items() if k != "_target_"})
+
+
+def model_kwargs(system: System) -> dict[str, Any]:
+    """The constructor keywords every model receives from its system (see ``DynamicsModel``)."""
+    lo, hi = system.feature_bounds()
+    return {"input_low": torch.cat([lo, system.u_min]).to(DTYPE).tolist(),
+            "input_high": torch.cat([hi, system.u_max]).to(DTYPE).tolist(),
+            "d_f": system.d_f,
+            "invariant_dims": [system.feature_names.index(n)
+                               for n in system.invariant_features]}

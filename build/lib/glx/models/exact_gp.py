@@ -1,0 +1,280 @@
+"""Exact independent-output GP dynamics model (paper §II.A, eqs. 2-6)."""
+
+from __future__ import annotations
+
+import logging
+import warnings
+from collections.abc import Sequence
+from contextlib import contextmanager
+from typing import Any
+
+import gpytorch
+import torch
+from botorch.exceptions.errors import ModelFittingError
+from botorch.exceptions.warnings import OptimizationWarning
+from botorch.fit import fit_gpytorch_mll
+from gpytorch.constraints import Interval
+from gpytorch.kernels import RBFKernel, ScaleKernel
+from gpytorch.likelihoods import GaussianLikelihood
+from gpytorch.means import ZeroMean
+from gpytorch.mlls import ExactMarginalLogLikelihood
+from torch import Tensor
+
+from glx.models.base import DynamicsModel
+from glx.models.predictor import ExactPredictor
+from glx.types import DTYPE
+
+log = logging.getLogger(__name__)
+TARGETS = ("next", "delta")
+
+
+def _resolve_optimizer_warning(w: warnings.WarningMessage) -> bool:
+    """Accept L-BFGS-B's stops (iteration limit, line search) as a finished fit.
+
+    botorch otherwise treats a line-search stop as a failed attempt and restarts
+    from the same point up to five times (we use no priors to resample); near an
+    optimum with parameters at their bounds such stops are routine.
+    """
+    if issubclass(w.category, OptimizationWarning):
+        log.debug("hyperparameter fit: %s", w.message)
+        return True
+    return False
+
+
+@contextmanager
+def exact_settings():
+    """GPyTorch settings for exact, Cholesky-based inference.
+
+    Set explicitly, because importing botorch changes gpytorch's global defaults
+    (it turns the CG/Lanczos approximations off and raises the Cholesky size
+    limit): results must not depend on import order. Without these settings, at
+    N = 1200 gpytorch's predictive mean was off by 2.5e-2.
+    """
+    with gpytorch.settings.fast_computations(False, False, False), \
+            gpytorch.settings.max_cholesky_size(10**7):
+        yield
+
+
+class _BatchExactGP(gpytorch.models.ExactGP):
+    """One exact GP per output as a batch: zero mean, SE-ARD kernel with signal variance."""
+
+    def __init__(self, x: Tensor, y: Tensor, likelihood: GaussianLikelihood,
+                 lengthscale_bounds: Sequence[float], outputscale_bounds: Sequence[float]):
+        m, _, d = x.shape
+        super().__init__(x, y, likelihood)
+        batch = torch.Size([m])
+        self.mean_module = ZeroMean(batch_shape=batch)
+        self.covar_module = ScaleKernel(
+            RBFKernel(ard_num_dims=d, batch_shape=batch,
+                      lengthscale_constraint=Interval(*lengthscale_bounds)),
+            batch_shape=batch, outputscale_constraint=Interval(*outputscale_bounds))
+
+    def forward(self, x: Tensor) -> gpytorch.distributions.MultivariateNormal:
+        return gpytorch.distributions.MultivariateNormal(self.mean_module(x),
+                                                         self.covar_module(x))
+
+    def transform_inputs(self, X: Tensor, input_transform=None) -> Tensor:  # noqa: N803
+        # botorch's fitting loop calls this on any model; a plain ExactGP has none.
+        return X
+
+
+class ExactGPModel(DynamicsModel):
+    """Independent exact GPs, one per GP-state dimension (paper §II.A).
+
+    Zero mean, squared-exponential ARD kernel with signal variance plus Gaussian
+    noise (eq. 2); hyperparameters maximise the exact marginal log likelihood
+    (eq. 3) with L-BFGS-B (botorch's ``fit_gpytorch_mll``); float64 throughout.
+    Prediction goes through an ``ExactPredictor`` built once per fit.
+
+    Scaling (documented in the README): inputs are mapped to ``[-1, 1]`` with
+    fixed bounds (the GP state over the evaluation box and the action bounds),
+    never bounds learned from the growing data; each output is divided by its
+    root-mean-square over the training targets (no centring, so the prior mean
+    stays zero as in the paper). Hyperparameter bounds in these units keep a fit
+    on 41 points from degenerating: length-scales in ``lengthscale_bounds`` (the
+    input box spans 2), signal variances in ``outputscale_bounds``, noise
+    variances in ``noise_bounds`` (the simulators are noise free; the floor keeps
+    the Cholesky factor well conditioned).
+
+    Args:
+        input_low, input_high, d_f, invariant_dims: from the system (see
+            ``DynamicsModel``).
+        target: ``"next"`` (predict ``x_{t+1}``, the paper) or ``"delta"``
+            (predict ``x_{t+1} - x_t``).
+        drop_invariant: leave the system's invariant GP-state dimensions out of
+            the GP input (default: keep them, as the paper does). Their outputs
+            are then always modelled as deltas, since ``y_{t+1}`` itself depends
+            on ``y_t``.
+        lengthscale_bounds, outputscale_bounds, noise_bounds: ``(low, high)``
+            of each hyperparameter in the scaled units above.
+        fit_maxiter: L-BFGS-B iterations of the hyperparameter fit.
+    """
+
+    def __init__(
+        self,
+        *,
+        input_low: Sequence[float] | Tensor,
+        input_high: Sequence[float] | Tensor,
+        d_f: int,
+        invariant_dims: Sequence[int] = (),
+        target: str = "next",
+        drop_invariant: bool = False,
+        lengthscale_bounds: Sequence[float] = (0.05, 50.0),
+        outputscale_bounds: Sequence[float] = (1e-3, 1e3),
+        noise_bounds: Sequence[float] = (1e-6, 1e-1),
+        fit_maxiter: int = 500,
+    ) -> None:
+        super().__init__(input_low=input_low, input_high=input_high, d_f=d_f,
+                         invariant_dims=invariant_dims)
+        if target not in TARGETS:
+            raise ValueError(f"model.target must be one of {TARGETS}, got {target!r}")
+        for name, (lo, hi) in [("lengthscale_bounds", lengthscale_bounds),
+                               ("outputscale_bounds", outputscale_bounds),
+                               ("noise_bounds", noise_bounds)]:
+            if not 0 < lo < hi:
+                raise ValueError(f"model.{name} must satisfy 0 < low < high, got {[lo, hi]}")
+        if int(fit_maxiter) < 1:
+            raise ValueError(f"model.fit_maxiter must be >= 1, got {fit_maxiter}")
+        self.target = target
+        self.drop_invariant = bool(drop_invariant)
+        self.ignored_inputs = self.invariant_dims if self.drop_invariant else ()
+        self.lengthscale_bounds = tuple(float(v) for v in lengthscale_bounds)
+        self.outputscale_bounds = tuple(float(v) for v in outputscale_bounds)
+        self.noise_bounds = tuple(float(v) for v in noise_bounds)
+        self.fit_maxiter = int(fit_maxiter)
+        n_in = self.input_low.numel()
+        self.input_idx = torch.tensor([i for i in range(n_in) if i not in self.ignored_inputs])
+        self.delta_mask = torch.zeros(self.d_f, dtype=torch.bool)
+        self.delta_mask[list(self.ignored_inputs)] = True
+        if target == "delta":
+            self.delta_mask[:] = True
+        self._delta = self.delta_mask.to(DTYPE) if bool(self.delta_mask.any()) else None
+        # set by fit (or from_state)
+        self._data: tuple[Tensor, Tensor, Tensor] | None = None
+        self._gp: _BatchExactGP | None = None
+        self.y_scale: Tensor | None = None
+        self.lengthscale: Tensor | None = None
+        self.outputscale: Tensor | None = None
+        self.noise: Tensor | None = None
+        self.predictor: ExactPredictor | None = None
+
+    # ------------------------------------------------------------------ data
+    def _inputs(self, f: Tensor, u: Tensor) -> Tensor:
+        z = torch.cat([f, u], dim=-1)[..., self.input_idx]
+        lo, hi = self.input_low[self.input_idx], self.input_high[self.input_idx]
+        return 2 * (z - lo) / (hi - lo) - 1
+
+    def _targets(self, f: Tensor, f_next: Tensor) -> Tensor:
+        return torch.where(self.delta_mask, f_next - f, f_next)
+
+    @property
+    def n_train(self) -> int:
+        return 0 if self._data is None else int(self._data[0].shape[0])
+
+    def _require_fit(self, what: str) -> None:
+        if self.predictor is None:
+            raise RuntimeError(f"ExactGPModel.{what} called before fit")
+
+    # ------------------------------------------------------------------- fit
+    def fit(self, f: Tensor, u: Tensor, f_next: Tensor) -> None:
+        f, u, f_next = (t.to(DTYPE) for t in (f, u, f_next))
+        z = self._inputs(f, u)
+        y = self._targets(f, f_next)
+        y_scale = y.pow(2).mean(0).sqrt().clamp_min(1e-8)
+        ys = (y / y_scale).T.contiguous()  # m x N
+        m = ys.shape[0]
+        likelihood = GaussianLikelihood(batch_shape=torch.Size([m]),
+                                        noise_constraint=Interval(*self.noise_bounds))
+        gp = _BatchExactGP(z.expand(m, *z.shape), ys, likelihood,
+                           self.lengthscale_bounds, self.outputscale_bounds).to(DTYPE)
+        gp.covar_module.base_kernel.lengthscale = torch.clamp(
+            torch.ones(m, 1, z.shape[-1], dtype=DTYPE), *self.lengthscale_bounds)
+        gp.covar_module.outputscale = torch.ones(m, dtype=DTYPE)
+        likelihood.noise = torch.full((m, 1), 1e-4, dtype=DTYPE).clamp(*self.noise_bounds)
+        mll = ExactMarginalLogLikelihood(likelihood, gp)
+        with exact_settings():
+            try:
+                fit_gpytorch_mll(mll, warning_handler=_resolve_optimizer_warning,
+                                 optimizer_kwargs={"options": {"maxiter": self.fit_maxiter}})
+            except ModelFittingError as err:  # keep the run alive, loudly
+                log.warning("hyperparameter fit on N=%d failed (%s); keeping the initial "
+                            "hyperparameters for this iteration", len(f), err)
+        self._data, self._gp, self.y_scale = (f, u, f_next), gp, y_scale
+        self._set_hyperparameters(
+            gp.covar_module.base_kernel.lengthscale.detach()[:, 0, :],
+            gp.covar_module.outputscale.detach(),
+            likelihood.noise.detach().reshape(m))
+
+    def _set_hyperparameters(self, lengthscale: Tensor, outputscale: Tensor,
+                             noise: Tensor) -> None:
+        f, u, f_next = self._data
+        y = (self._targets(f, f_next) / self.y_scale).T
+        self.lengthscale, self.outputscale, self.noise = lengthscale, outputscale, noise
+        # The predictor takes raw (f, u): the [-1, 1] scaling and the dropped inputs
+        # (infinite length-scale) are folded into its factors.
+        full = torch.full((len(outputscale), self.input_low.numel()), float("inf"), dtype=DTYPE)
+        full[:, self.input_idx] = lengthscale
+        self.predictor = ExactPredictor.build(
+            torch.cat([f, u], -1), y, full, outputscale, noise,
+            input_scale=2 / (self.input_high - self.input_low), output_scale=self.y_scale)
+
+    # --------------------------------------------------------------- predict
+    def predict(self, f: Tensor, u: Tensor) -> tuple[Tensor, Tensor]:
+        self._require_fit("predict")
+        shape = f.shape[:-1]
+        f2 = f.reshape(-1, f.shape[-1])
+        mean, var = self.predictor(torch.cat([f2, u.reshape(-1, u.shape[-1])], -1))
+        if self._delta is not None:
+            mean = mean + f2 * self._delta
+        var = var + self.predictor.noise_var
+        return mean.reshape(*shape, -1), var.reshape(*shape, -1)
+
+    def hyperparameters(self) -> dict[str, list]:
+        """Fitted hyperparameters in the model's scaled units, per output."""
+        self._require_fit("hyperparameters")
+        return {"lengthscale": self.lengthscale.tolist(),
+                "outputscale": self.outputscale.tolist(),
+                "noise": self.noise.tolist(), "y_scale": self.y_scale.tolist()}
+
+    # ---------------------------------------------------------- persistence
+    def state(self) -> dict[str, Any]:
+        self._require_fit("state")
+        f, u, f_next = self._data
+        return {
+            "config": {"input_low": self.input_low, "input_high": self.input_high,
+                       "d_f": self.d_f, "target": self.target,
+                       "drop_invariant": self.drop_invariant,
+                       "invariant_dims": list(self.invariant_dims),
+                       "lengthscale_bounds": list(self.lengthscale_bounds),
+                       "outputscale_bounds": list(self.outputscale_bounds),
+                       "noise_bounds": list(self.noise_bounds),
+                       "fit_maxiter": self.fit_maxiter},
+            "data": {"f": f, "u": u, "f_next": f_next},
+            "hyperparameters": {"lengthscale": self.lengthscale,
+                                "outputscale": self.outputscale, "noise": self.noise,
+                                "y_scale": self.y_scale},
+        }
+
+    @classmethod
+    def from_state(cls, state: dict[str, Any]) -> ExactGPModel:
+        model = cls(**state["config"])
+        data = state["data"]
+        model._data = (data["f"], data["u"], data["f_next"])
+        hp = state["hyperparameters"]
+        model.y_scale = hp["y_scale"]
+        model._set_hyperparameters(hp["lengthscale"], hp["outputscale"], hp["noise"])
+        return model
+
+    def reference_posterior(self, f: Tensor, u: Tensor) -> tuple[Tensor, Tensor]:
+        """GPyTorch's own posterior (latent mean, latent variance) in scaled units.
+
+        A slow path kept for testing the fast predictor against; `B x m` each.
+        Only available on the model object that ran ``fit``.
+        """
+        if self._gp is None:
+            raise RuntimeError("reference_posterior needs the model object that ran fit")
+        z = self._inputs(f, u)
+        self._gp.eval()
+        with torch.no_grad(), exact_settings(), gpytorch.settings.fast_pred_var(False):
+            post = self._gp(z.expand(self._gp.train_targets.shape[0], *z.shape))
+            return post.mean.T, post.variance.T

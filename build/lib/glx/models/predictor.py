@@ -1,0 +1,96 @@
+"""Exact GP prediction from cached factors: the linear algebra of eqs. 5 and 6.
+
+Pure torch, no GPyTorch: a shooting planner calls the model thousands of times in
+sequence, and GPyTorch's posterior re-enters its linear-operator machinery on every
+call. On a 41-step mean rollout with gradients (8 restarts, N = 205) this predictor
+took 36 ms against 622 ms for GPyTorch's posterior (``python benchmarks/speed.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+
+@dataclass(frozen=True)
+class ExactPredictor:
+    """Fast exact GP prediction from cached factors (eqs. 5, 6).
+
+    Built once per fit. For each output ``j`` it keeps the scaled training inputs
+    ``X / l_j``, ``alpha_j = (K_j + s_n^2 I)^{-1} y_j`` and ``L_j^{-1}`` where
+    ``L_j L_j^T = K_j + s_n^2 I``. A prediction is then three batched matmuls,
+    differentiable in the test inputs: GPyTorch's posterior re-enters its
+    linear-operator machinery on every call, which is 10-20x slower for the
+    thousands of sequential calls a shooting planner makes.
+    Input and output scalings are folded into the cached factors, so a call
+    costs no extra normalisation.
+
+    Shapes: ``m`` outputs, ``N`` training points, ``D`` inputs.
+    """
+
+    x_scaled: Tensor  # m x N x D, centred
+    center: Tensor  # m x 1 x D
+    x_sq: Tensor  # m x N
+    weight: Tensor  # m x D: input_scale / lengthscale
+    outputscale: Tensor  # m
+    alpha: Tensor  # m x N, times output_scale
+    chol_inv_t: Tensor  # m x N x N, L^{-T}
+    var_scale: Tensor  # m: output_scale^2
+    noise_var: Tensor  # m: noise variance in output units
+
+    @classmethod
+    def build(cls, x: Tensor, y: Tensor, lengthscale: Tensor, outputscale: Tensor,
+              noise: Tensor, *, input_scale: Tensor | None = None,
+              output_scale: Tensor | None = None) -> ExactPredictor:
+        """Factorise once.
+
+        Args:
+            x: training inputs, `N x D`.
+            y: training targets in the GP's units, `m x N`.
+            lengthscale: `m x D`, in units of ``x * input_scale``; ``inf`` for an
+                input the GP does not use.
+            outputscale, noise: signal and noise variances in the GP's units, `m`.
+            input_scale: the GP sees ``x * input_scale`` (plus a shift, which an
+                SE kernel does not feel), `D`; default 1.
+            output_scale: predictions are ``output_scale`` times the GP's, `m`;
+                default 1.
+        """
+        m = y.shape[0]
+        ones = torch.ones((), dtype=x.dtype)
+        weight = (input_scale if input_scale is not None else ones) / lengthscale
+        out = output_scale if output_scale is not None else ones.expand(m)
+        xs = x[None] * weight[:, None, :]
+        # Centring before the |a|^2 + |b|^2 - 2ab expansion limits cancellation.
+        center = xs.mean(dim=1, keepdim=True)
+        xs = xs - center
+        x_sq = (xs**2).sum(-1)
+        k = cls._kernel(xs, xs, x_sq, x_sq, outputscale)
+        n = x.shape[0]
+        k = k + noise[:, None, None] * torch.eye(n, dtype=x.dtype)
+        chol = torch.linalg.cholesky(k)
+        alpha = torch.cholesky_solve(y[..., None], chol)[..., 0]
+        eye = torch.eye(n, dtype=x.dtype).expand_as(chol)
+        chol_inv = torch.linalg.solve_triangular(chol, eye, upper=False)
+        return cls(xs, center, x_sq, weight, outputscale, alpha * out[:, None],
+                   chol_inv.transpose(-1, -2), out**2, noise * out**2)
+
+    @staticmethod
+    def _kernel(a: Tensor, b: Tensor, a_sq: Tensor, b_sq: Tensor, outputscale: Tensor):
+        sq = a_sq[..., :, None] + b_sq[..., None, :] - 2 * a @ b.transpose(-1, -2)
+        return outputscale[:, None, None] * torch.exp(-0.5 * sq.clamp_min(0.0))
+
+    def __call__(self, z: Tensor) -> tuple[Tensor, Tensor]:
+        """Latent mean and variance at inputs ``z`` (`B x D`), each `B x m`, in output units.
+
+        Add ``noise_var`` for the variance of an observation.
+        """
+        zs = z[None] * self.weight[:, None, :] - self.center  # m x B x D
+        k = self._kernel(zs, self.x_scaled, (zs**2).sum(-1), self.x_sq, self.outputscale)
+        mean = (k @ self.alpha[..., None])[..., 0]
+        v = k @ self.chol_inv_t  # m x B x N
+        var = (self.outputscale[:, None] - (v**2).sum(-1)).clamp_min(0.0)
+        return mean.transpose(0, 1), var.transpose(0, 1) * self.var_scale
+
+

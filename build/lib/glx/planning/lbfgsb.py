@@ -1,0 +1,69 @@
+"""L-BFGS-B with batched independent restarts, through botorch's batched port."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import torch
+from botorch.optim.batched_lbfgs_b import fmin_l_bfgs_b_batched
+from torch import Tensor
+
+from glx.planning.base import Objective, Planner, PlanResult
+from glx.types import DTYPE
+
+
+class LbfgsbPlanner(Planner):
+    """L-BFGS-B on a torch objective, all restarts solved in lock-step.
+
+    botorch's ``fmin_l_bfgs_b_batched`` runs one independent L-BFGS-B per restart
+    (own line search, own curvature memory, own stopping test) and evaluates the
+    still-running ones in a single batched call, which is what a shooting
+    objective vectorised over restarts wants. Gradients come from autograd.
+
+    Args:
+        restarts: random starting points, uniform in the box.
+        maxiter: iterations per restart.
+        ftol: relative decrease of the objective below which a restart stops.
+        gtol: projected-gradient norm below which a restart stops.
+        maxcor: L-BFGS memory.
+    """
+
+    def __init__(self, *, restarts: int = 8, maxiter: int = 200, ftol: float = 1e-9,
+                 gtol: float = 1e-6, maxcor: int = 10) -> None:
+        if int(restarts) < 1 or int(maxiter) < 1:
+            raise ValueError(f"planner.restarts and planner.maxiter must be >= 1, got "
+                             f"{restarts} and {maxiter}")
+        self.restarts, self.maxiter = int(restarts), int(maxiter)
+        self.ftol, self.gtol, self.maxcor = float(ftol), float(gtol), int(maxcor)
+
+    def minimize(self, objective: Objective, lower: Tensor, upper: Tensor,
+                 generator: torch.Generator, initial: Tensor | None = None) -> PlanResult:
+        start = time.perf_counter()
+        lower, upper = lower.to(DTYPE), upper.to(DTYPE)
+        if not bool((lower <= upper).all()):
+            raise ValueError("planner bounds need lower <= upper")
+        x0 = lower + (upper - lower) * torch.rand(self.restarts, lower.numel(),
+                                                  generator=generator, dtype=DTYPE)
+        if initial is not None:
+            k = min(len(initial), self.restarts)
+            x0[:k] = torch.maximum(torch.minimum(initial[:k], upper), lower)
+
+        def func(x: np.ndarray, batch_indices=None) -> tuple[np.ndarray, np.ndarray]:
+            xt = torch.from_numpy(np.ascontiguousarray(x)).requires_grad_(True)
+            f = objective(xt)
+            (g,) = torch.autograd.grad(f.sum(), xt)
+            return f.detach().numpy().astype(np.float64), g.numpy().astype(np.float64)
+
+        bounds = list(zip(lower.tolist(), upper.tolist(), strict=True))
+        xs, fs, results = fmin_l_bfgs_b_batched(
+            func, x0.numpy(), bounds=bounds, maxiter=self.maxiter, factr=None,
+            ftol=self.ftol, pgtol=self.gtol, maxcor=self.maxcor, pass_batch_indices=True)
+        xs, fs = torch.from_numpy(xs), torch.from_numpy(np.asarray(fs, dtype=np.float64))
+        fs = torch.where(torch.isfinite(fs), fs, torch.full_like(fs, float("inf")))
+        best = int(torch.argmin(fs))
+        return PlanResult(
+            x=xs[best].clone(), fval=float(fs[best]), fvals=fs,
+            iterations=torch.tensor([int(r["nit"]) for r in results]),
+            converged=torch.tensor([int(r["status"]) == 0 for r in results]),
+            runtime=time.perf_counter() - start)

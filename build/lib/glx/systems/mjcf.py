@@ -1,0 +1,231 @@
+"""MuJoCo systems: the simulator wrapper, the joint-state base and any MJCF model."""
+
+from __future__ import annotations
+
+import math
+from abc import abstractmethod
+from collections.abc import Sequence
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import torch
+from torch import Tensor
+
+from glx.systems.base import System
+
+ASSETS = Path(__file__).with_name("assets")
+_HINGE, _SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
+
+
+def resolve_xml(xml_path: str | Path) -> Path:
+    """A path to an MJCF file, or the name of one of glx's assets (``reacher3``)."""
+    path = Path(xml_path).expanduser()
+    if path.is_file():
+        return path
+    asset = ASSETS / f"{xml_path}.xml"
+    if asset.is_file():
+        return asset
+    bundled = sorted(p.stem for p in ASSETS.glob("*.xml"))
+    raise FileNotFoundError(f"system.xml_path={xml_path!r} is neither an MJCF file nor one "
+                            f"of glx's assets {bundled}")
+
+
+class MujocoSim:
+    """A MuJoCo model stepped from joint states with the raw ``mujoco`` bindings.
+
+    Raw bindings rather than dm_control's ``Physics``: for the per-sample
+    set-state/step calls glx makes (1250 one-step evaluation states on the
+    reacher) they took 31 ms against 78 ms (``python benchmarks/speed.py``).
+
+    Checks that glx can use the model: hinge and slide joints only (the state is
+    joint positions and velocities), at least one actuator, every actuator with a
+    ``ctrlrange`` and no internal state.
+
+    Args:
+        model: the MuJoCo model.
+        frame_skip: MuJoCo steps per action (``dt = timestep * frame_skip``).
+        source: what the model was loaded from, for error messages.
+    """
+
+    def __init__(self, model: mujoco.MjModel, frame_skip: int = 1, source: str = "model"):
+        if int(frame_skip) < 1:
+            raise ValueError(f"system.frame_skip must be >= 1, got {frame_skip}")
+        m = model
+        names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}"
+                 for j in range(m.njnt)]
+        bad = [n for n, t in zip(names, m.jnt_type, strict=True) if int(t) not in (_HINGE, _SLIDE)]
+        if bad or m.nq != m.njnt or m.nv != m.njnt:
+            raise ValueError(f"{source}: glx needs hinge and slide joints only; "
+                             f"joints {bad} are free or ball joints")
+        if m.nu == 0:
+            raise ValueError(f"{source}: the model has no actuators to explore with")
+        if m.na > 0:
+            raise ValueError(f"{source}: actuators with internal state (dyntype "
+                             "filter/integrator, na > 0) are not supported: glx's state "
+                             "holds joint positions and velocities only")
+        if not bool(np.all(m.actuator_ctrllimited)):
+            raise ValueError(f"{source}: every actuator needs a ctrlrange "
+                             "(ctrllimited) to bound the actions")
+        self.model, self.data = m, mujoco.MjData(m)
+        self.frame_skip, self.source = int(frame_skip), source
+        self.joint_names = tuple(names)
+        self.hinge = np.array([int(t) == _HINGE for t in m.jnt_type], dtype=bool)
+
+    @classmethod
+    def from_xml(cls, xml_path: str | Path, frame_skip: int = 1) -> MujocoSim:
+        path = resolve_xml(xml_path)
+        return cls(mujoco.MjModel.from_xml_path(str(path)), frame_skip, source=str(path))
+
+    @property
+    def dt(self) -> float:
+        return float(self.model.opt.timestep) * self.frame_skip
+
+    @property
+    def ctrl_range(self) -> np.ndarray:
+        """Action bounds, `nu x 2`."""
+        return self.model.actuator_ctrlrange
+
+    def step(self, qpos: np.ndarray, qvel: np.ndarray,
+             u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One step (``frame_skip`` MuJoCo steps) from joint states `B x nq`, `B x nv`.
+
+        Actions `B x nu` are clipped to ``ctrl_range`` first: MuJoCo clamps the
+        control it applies but keeps the raw value in ``d.ctrl``.
+        """
+        m, d = self.model, self.data
+        u = np.clip(u, self.ctrl_range[:, 0], self.ctrl_range[:, 1])
+        qpos_next, qvel_next = np.empty_like(qpos), np.empty_like(qvel)
+        for b in range(len(qpos)):
+            mujoco.mj_resetData(m, d)
+            d.qpos[:], d.qvel[:], d.ctrl[:] = qpos[b], qvel[b], u[b]
+            for _ in range(self.frame_skip):
+                mujoco.mj_step(m, d)
+            qpos_next[b], qvel_next[b] = d.qpos, d.qvel
+        return qpos_next, qvel_next
+
+
+class MujocoSystem(System):
+    """A ``System`` whose true dynamics is a ``MujocoSim``; its state encodes joint states.
+
+    Subclasses implement ``encode`` / ``decode`` between joint states and glx
+    states, and the box coordinates. ``step`` decodes, steps and encodes;
+    ``rollout`` keeps MuJoCo's joint state between steps, so a trajectory never
+    depends on decoding a state mid-way. The GP state is the state.
+    """
+
+    sim: MujocoSim
+
+    @abstractmethod
+    def encode(self, qpos: np.ndarray, qvel: np.ndarray) -> Tensor:
+        """States `B x d_x` from joint positions and velocities (`B x nq`, `B x nv`)."""
+
+    @abstractmethod
+    def decode(self, x: Tensor) -> tuple[np.ndarray, np.ndarray]:
+        """Joint positions and velocities of states `B x d_x`."""
+
+    def step(self, x: Tensor, u: Tensor) -> Tensor:
+        qpos, qvel = self.decode(x)
+        return self.encode(*self.sim.step(qpos, qvel, u.detach().numpy()))
+
+    def _rollout(self, actions: Tensor, x: Tensor) -> Tensor:
+        qpos, qvel = self.decode(x)
+        states = [x]
+        acts = actions.detach().numpy()
+        for t in range(acts.shape[1]):
+            qpos, qvel = self.sim.step(qpos, qvel, acts[:, t])
+            states.append(self.encode(qpos, qvel))
+        return torch.stack(states, dim=1)
+
+    def features(self, x: Tensor) -> Tensor:
+        return x
+
+
+class MjcfSystem(MujocoSystem):
+    """Any MJCF model with hinge/slide joints and bounded motors as a glx system.
+
+    State ``[cos(hinges), sin(hinges), slide positions, joint velocities]`` (joints in
+    model order); the GP state is the state. Box coordinates ``[qpos, qvel]``: hinge
+    angles in ``[-pi, pi]``, slide positions in their ``range`` (or
+    ``+-slide_limit`` if unlimited), velocities in ``+-velocity_limit``, unless
+    ``box_low``/``box_high`` are given. Action bounds come from the actuators'
+    ``ctrlrange``; ``dt`` is the timestep times ``frame_skip``. ``x0`` is the model's
+    ``qpos0`` at rest unless ``x0_qpos`` is given.
+
+    Args:
+        xml_path: an MJCF file, or the name of a bundled asset.
+        grid_dims, grid_bins: the exploration grid (default: every box coordinate,
+            ``grid_bins`` cells each).
+    """
+
+    def __init__(
+        self,
+        *,
+        xml_path: str,
+        frame_skip: int = 1,
+        x0_qpos: Sequence[float] | None = None,
+        velocity_limit: float = 10.0,
+        slide_limit: float = 1.0,
+        box_low: Sequence[float] | None = None,
+        box_high: Sequence[float] | None = None,
+        grid_dims: Sequence[str] | None = None,
+        grid_bins: int | Sequence[int] = 10,
+        invariant_features: Sequence[str] = (),
+    ) -> None:
+        self.sim = sim = MujocoSim.from_xml(xml_path, frame_skip)
+        self.xml_path = resolve_xml(xml_path)
+        m, hinge, names = sim.model, sim.hinge, sim.joint_names
+        self.state_names = (tuple(f"cos_{n}" for n, h in zip(names, hinge, strict=True) if h)
+                            + tuple(f"sin_{n}" for n, h in zip(names, hinge, strict=True) if h)
+                            + tuple(n for n, h in zip(names, hinge, strict=True) if not h)
+                            + tuple(f"{n}_dot" for n in names))
+        self.feature_names = self.state_names
+        self.box_names = tuple(names) + tuple(f"{n}_dot" for n in names)
+        if box_low is None or box_high is None:
+            pos_low = [-math.pi if h else (m.jnt_range[j, 0] if m.jnt_limited[j] else
+                                           -slide_limit) for j, h in enumerate(hinge)]
+            pos_high = [math.pi if h else (m.jnt_range[j, 1] if m.jnt_limited[j] else
+                                           slide_limit) for j, h in enumerate(hinge)]
+            box_low = [*pos_low, *([-velocity_limit] * m.nv)]
+            box_high = [*pos_high, *([velocity_limit] * m.nv)]
+        grid_dims = tuple(grid_dims) if grid_dims is not None else self.box_names
+        if isinstance(grid_bins, int):
+            grid_bins = [grid_bins] * len(grid_dims)
+        qpos0 = np.asarray(m.qpos0 if x0_qpos is None else x0_qpos, dtype=np.float64)
+        if qpos0.shape != (m.nq,):
+            raise ValueError(f"system.x0_qpos needs {m.nq} entries, got {list(qpos0)}")
+        x0 = self.encode(qpos0[None], np.zeros((1, m.nv)))[0]
+        super().__init__(u_min=sim.ctrl_range[:, 0], u_max=sim.ctrl_range[:, 1], dt=sim.dt,
+                         x0=x0, box_low=box_low, box_high=box_high, grid_dims=grid_dims,
+                         grid_bins=grid_bins, invariant_features=invariant_features)
+
+    def encode(self, qpos: np.ndarray, qvel: np.ndarray) -> Tensor:
+        hinge = self.sim.hinge
+        h = qpos[:, hinge]
+        x = np.concatenate([np.cos(h), np.sin(h), qpos[:, ~hinge], qvel], axis=1)
+        return torch.from_numpy(x)
+
+    def decode(self, x: Tensor) -> tuple[np.ndarray, np.ndarray]:
+        hinge = self.sim.hinge
+        x = x.detach().numpy()
+        nh, ns = int(hinge.sum()), int((~hinge).sum())
+        qpos = np.empty((len(x), self.sim.model.nq))
+        qpos[:, hinge] = np.arctan2(x[:, nh:2 * nh], x[:, :nh])
+        qpos[:, ~hinge] = x[:, 2 * nh:2 * nh + ns]
+        return qpos, x[:, 2 * nh + ns:].copy()
+
+    def to_box(self, x: Tensor) -> Tensor:
+        hinge = self.sim.hinge
+        nh, ns = int(hinge.sum()), int((~hinge).sum())
+        qpos = torch.empty(*x.shape[:-1], self.sim.model.nq, dtype=x.dtype)
+        qpos[..., torch.from_numpy(hinge)] = torch.atan2(x[..., nh:2 * nh], x[..., :nh])
+        qpos[..., torch.from_numpy(~hinge)] = x[..., 2 * nh:2 * nh + ns]
+        return torch.cat([qpos, x[..., 2 * nh + ns:]], dim=-1)
+
+    def from_box(self, q: Tensor) -> Tensor:
+        nq = self.sim.model.nq
+        hinge = torch.from_numpy(self.sim.hinge)
+        h = q[..., :nq][..., hinge]
+        return torch.cat([torch.cos(h), torch.sin(h), q[..., :nq][..., ~hinge], q[..., nq:]],
+                         dim=-1)
+

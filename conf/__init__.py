@@ -1,0 +1,1 @@
+"""glx's Hydra configs, installed as the package ``glx.conf`` (see pyproject.toml)."""

@@ -1,0 +1,48 @@
+"""Installation: the package list, the configs shipped inside glx, the command line."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_pyproject_lists_every_package():
+    tool = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    found = {".".join(p.parent.relative_to(ROOT).parts)
+             for p in (ROOT / "glx").rglob("__init__.py")}
+    assert set(tool["packages"]) == found | {"glx.conf"}
+    assert tool["package-dir"] == {"glx.conf": "conf"}
+    assert (ROOT / "conf" / "__init__.py").is_file()
+
+
+def test_configs_are_importable_as_glx_conf():
+    import importlib.resources
+
+    conf = importlib.resources.files("glx.conf")
+    assert conf.joinpath("config.yaml").is_file()
+    for group in ("system", "model", "method", "planner"):
+        shipped = {p.name for p in conf.joinpath(group).iterdir()}
+        assert shipped == {p.name for p in (ROOT / "conf" / group).glob("*.yaml")}
+
+
+def _glx(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "MUJOCO_GL": "disable"}
+    return subprocess.run([sys.executable, "-m", "glx", *args], capture_output=True,
+                          text=True, env=env, cwd=cwd, timeout=300)
+
+
+def test_help_is_glx_own(tmp_path):
+    proc = _glx(["--help"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = proc.stdout
+    assert out.startswith("glx: actively learning Gaussian-process models")
+    assert "method: glob, iglob, info, random, sepa" in out
+    assert "system: cartpole, mjcf, reacher2, reacher3" in out
+    assert "resume=true hydra.run.dir=<run dir>" in out and "metrics.jsonl" in out
+    assert "_target_: glx.methods.IGlob" in out  # the composed default config
+    assert not list(tmp_path.iterdir())  # --help writes nothing
