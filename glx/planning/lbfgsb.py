@@ -52,7 +52,11 @@ class LbfgsbPlanner(Planner):
         def func(x: np.ndarray, batch_indices=None) -> tuple[np.ndarray, np.ndarray]:
             xt = torch.from_numpy(np.ascontiguousarray(x)).requires_grad_(True)
             f = objective(xt)
-            (g,) = torch.autograd.grad(f.sum(), xt)
+            if f.requires_grad:
+                (g,) = torch.autograd.grad(f.sum(), xt, allow_unused=True,
+                                           materialize_grads=True)
+            else:  # e.g. an entropy under a model whose variance is constant
+                g = torch.zeros_like(xt)
             return f.detach().numpy().astype(np.float64), g.numpy().astype(np.float64)
 
         bounds = list(zip(lower.tolist(), upper.tolist(), strict=True))

@@ -16,7 +16,7 @@ _PI = math.pi
 class CartPole(System):
     """Cart with a uniform rod pendulum; ``theta = 0`` hanging down.
 
-    Equations of motion (DESIGN.md; a uniform rod of length ``l`` and mass ``m2``,
+    Equations of motion (a uniform rod of length ``l`` and mass ``m2``,
     centre of mass at ``l/2``, viscous friction ``b`` on the cart)::
 
         yddot = (2 m2 l thd^2 s + 3 m2 g s c + 4u - 4 b yd) / (4(m1+m2) - 3 m2 c^2)

@@ -1,1 +1,0 @@
-"""glx's Hydra configs, installed as the package ``glx.conf`` (see pyproject.toml)."""

@@ -1,8 +1,0 @@
-"""True dynamics: the ``System`` base, the cart-pole and MuJoCo (MJCF) systems."""
-
-from glx.systems.base import System
-from glx.systems.cartpole import CartPole
-from glx.systems.mjcf import MjcfSystem
-from glx.systems.reacher import Reacher2
-
-__all__ = ["CartPole", "MjcfSystem", "Reacher2", "System"]
