@@ -9,7 +9,7 @@ defaults:
   - override hydra/help: glx   # `python -m glx --help` (conf/hydra/help/glx.yaml)
 
 seed: 0
-resume: false        # continue a run dir from its last completed iteration
+resume: false        # true: continue this run dir (same settings); auto: where a checkpoint exists
 eval_initial: false  # also score the D_init model, as iteration 0
 progress: true       # tqdm bar over iterations
 torch_threads: 1     # intra-op threads; the GP matrices are small (see README, Speed)
@@ -32,3 +32,5 @@ hydra:
     subdir: ${hydra.job.num}_${hydra:runtime.choices.method}_${hydra:runtime.choices.system}_seed${seed}
   job:
     chdir: false
+  # a resumed launch keeps the .hydra/ files of the launch that started the run
+  output_subdir: ${glx_hydra_subdir:${hydra.runtime.output_dir},${resume}}

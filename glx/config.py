@@ -9,10 +9,11 @@ constructor, before any work starts.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING
+from omegaconf import MISSING, OmegaConf
 
 
 @dataclass
@@ -49,12 +50,24 @@ class GlxConfig:
     seed: int = MISSING
     n_iter: int = MISSING
     rollout_length: int = MISSING
-    resume: bool = MISSING
+    resume: Any = MISSING  # true | false | auto, checked by glx.rundir.resume_mode
     eval_initial: bool = MISSING
     progress: bool = MISSING
     torch_threads: int | None = MISSING
 
 
+def hydra_subdir(output_dir: str, resume: Any) -> str | None:
+    """Where Hydra writes this launch's ``.hydra/`` files (``hydra.output_subdir``).
+
+    A resumed launch writes none, so the files of the launch that started the run
+    stay as they were; any other launch writes ``.hydra``.
+    """
+    if resume in (True, "auto") and (Path(output_dir) / ".hydra" / "config.yaml").is_file():
+        return None
+    return ".hydra"
+
+
 def register() -> None:
-    """Register the schema as ``glx_schema`` (used by ``conf/config.yaml``)."""
+    """Register the schema as ``glx_schema`` and glx's resolvers (used by ``conf/``)."""
     ConfigStore.instance().store(name="glx_schema", node=GlxConfig)
+    OmegaConf.register_new_resolver("glx_hydra_subdir", hydra_subdir, replace=True)

@@ -6,15 +6,19 @@ anything that inspects a run (``Transitions.load``, ``glx.load_run``).
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 from torch import Tensor
 
+from glx.io import atomic_write
 from glx.types import DTYPE
 
 FIELDS = ("x", "u", "x_next", "iteration")
+log = logging.getLogger(__name__)
 
 
 class Transitions:
@@ -61,8 +65,9 @@ class Transitions:
             setattr(self, name, state[name])
 
     def save(self, path: str | Path) -> None:
-        """Write ``data.npz`` (arrays ``x``, ``u``, ``x_next``, ``iteration``)."""
-        np.savez(path, **{k: v.numpy() for k, v in self.state_dict().items()})
+        """Write ``data.npz`` (arrays ``x``, ``u``, ``x_next``, ``iteration``), atomically."""
+        arrays = {k: v.numpy() for k, v in self.state_dict().items()}
+        atomic_write(path, lambda fh: np.savez(fh, **arrays))
 
     @classmethod
     def load(cls, path: str | Path) -> Transitions:
@@ -72,3 +77,24 @@ class Transitions:
         data = cls(state["x"].shape[1], state["u"].shape[1])
         data.load_state_dict(state)
         return data
+
+
+def finite_prefix(states: Tensor, actions: Tensor) -> tuple[Tensor, Tensor, dict[str, Any]]:
+    """Cut a rollout at its first non-finite state (a diverged simulator step).
+
+    Args:
+        states: visited states `(H+1) x d_x` (the start first); actions `H x d_u`.
+
+    Returns:
+        ``(states, actions, info)``: the rollout up to the last finite state, and
+        ``{"steps": transitions kept, "stopped": whether the rollout was cut}``.
+    """
+    finite = torch.isfinite(states).all(-1)
+    if bool(finite.all()):
+        return states, actions, {"steps": len(actions), "stopped": False}
+    first_bad = int((~finite).nonzero()[0, 0])
+    log.warning("the true system's state became non-finite after %d of %d actions; the "
+                "rollout stops there and keeps the %d transitions before it",
+                first_bad, len(actions), max(first_bad - 1, 0))
+    keep = max(first_bad - 1, 0)
+    return states[:keep + 1], actions[:keep], {"steps": keep, "stopped": True}

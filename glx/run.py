@@ -1,4 +1,4 @@
-"""The active-learning loop of Algorithms 1 and 2: build, resume, iterate."""
+"""The active-learning loop of Algorithms 1 and 2: resume, then iterate."""
 
 from __future__ import annotations
 
@@ -8,140 +8,132 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import torch
-from hydra.errors import InstantiationException
-from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from glx import rundir
-from glx.data import Transitions
+from glx.build import build
+from glx.data import Transitions, finite_prefix
+from glx.errors import RunInterrupted, Stop, stop_on_signals
 from glx.evaluation import Evaluator, entropy_sum, planned_entropy_sum, target_info
+from glx.evaluation.diagnostics import fit_record
+from glx.io import atomic_write
 from glx.logging import PHASES, RunLogger, peak_rss_mb, phase_timer
-from glx.methods.base import Method
-from glx.models.base import DynamicsModel, model_kwargs
+from glx.methods.base import Method, propose_or_fall_back
+from glx.models.base import DynamicsModel
 from glx.systems.base import System
 
 log = logging.getLogger(__name__)
 
 
-class Components(NamedTuple):
-    """What ``build`` makes from a config."""
-
-    system: System
-    model: DynamicsModel
-    method: Method
-    evaluator: Evaluator
-
-
-def _make(cfg: DictConfig, key: str, **kwargs: Any) -> Any:
-    """``instantiate(cfg[key])``, re-raising a component's own ``ValueError`` unwrapped."""
-    try:
-        return instantiate(cfg[key], **kwargs)
-    except InstantiationException as err:
-        if isinstance(err.__cause__, ValueError):
-            raise ValueError(f"{key} ({cfg[key]._target_}): {err.__cause__}") from None
-        raise
-
-
-def build(cfg: DictConfig) -> Components:
-    """Instantiate the run's components from ``cfg`` and check them before any work."""
-    for key in ("n_iter", "rollout_length"):
-        if int(cfg[key]) < 1:
-            raise ValueError(f"{key} must be a positive integer, got {cfg[key]}")
-    system: System = _make(cfg, "system")
-    model: DynamicsModel = _make(cfg, "model", **model_kwargs(system))
-    method: Method = _make(cfg, "method")
-    if method.rollout_length != int(cfg.rollout_length):
-        raise ValueError(
-            f"method {cfg.method._target_} executes {method.rollout_length} actions per "
-            f"iteration but every method on this system must execute rollout_length="
-            f"{cfg.rollout_length} (Table 1); check the method's horizons")
-    return Components(system, model, method, Evaluator(system, **cfg.evaluation))
-
-
-def _seeds(seed: int) -> tuple[int, int]:
-    """Independent seeds for the initial data and for the method, from ``seed``."""
-    init, method = np.random.SeedSequence(seed).generate_state(2)
-    return int(init), int(method)
-
-
-def _fit(model: DynamicsModel, system: System, data: Transitions) -> None:
-    model.fit(system.features(data.x), data.u, system.features(data.x_next))
-
-
 def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str, Any]]:
     """Run one active-learning experiment; return the per-iteration records.
 
-    Writes the run dir's files (see ``glx.rundir``) under ``output_dir`` (default:
-    the Hydra run dir). With ``resume=true`` a run continues after its last
-    completed iteration.
+    Everything is checked before the run dir is touched (a refused run writes
+    nothing); then the run writes its files (``glx.rundir``) under ``output_dir``
+    (default: the Hydra run dir). ``resume=true|auto`` continues a checkpoint.
+    SIGINT/SIGTERM end it after saving what it collected (``RunInterrupted``).
     """
     out = Path(output_dir) if output_dir is not None else rundir.hydra_output_dir()
-    out.mkdir(parents=True, exist_ok=True)
+    resuming = rundir.check_resume(out, cfg)
     torch.manual_seed(int(cfg.seed))
     np.random.seed(int(cfg.seed) % 2**32)
     if cfg.get("torch_threads"):
         torch.set_num_threads(int(cfg.torch_threads))
     system, model, method, evaluator = build(cfg)
-    OmegaConf.save(cfg, out / rundir.CONFIG, resolve=True)
-    init_seed, method_seed = _seeds(int(cfg.seed))
-    method_gen = torch.Generator().manual_seed(method_seed)
+    ckpt = rundir.load_checkpoint(out / rundir.CHECKPOINT) if resuming else None
+    out.mkdir(parents=True, exist_ok=True)
+    log.info("run dir: %s", out)
+    atomic_write(out / rundir.CONFIG, lambda fh: OmegaConf.save(cfg, fh, resolve=True), "w")
+    init_seed, method_seed = np.random.SeedSequence(int(cfg.seed)).generate_state(2)
+    method_gen = torch.Generator().manual_seed(int(method_seed))
     data = Transitions(system.d_x, system.d_u)
-    done = rundir.restore(out, data, method_gen) if cfg.resume else None
-    if done is None:  # D_init: one random rollout from x0, shared by all methods of a seed
-        init_gen = torch.Generator().manual_seed(init_seed)
-        actions = system.sample_actions(int(cfg.rollout_length), init_gen)
+    if ckpt is not None:  # the data, the method's random state and the fitted model
+        data.load_state_dict(ckpt["data"])
+        method_gen.set_state(ckpt["method_generator"])
+        model = DynamicsModel.from_saved(ckpt["model"], str(out / rundir.CHECKPOINT))
+        log.info("resuming after iteration %d", ckpt["iteration"])
+    else:  # D_init: one random rollout from x0, shared by all methods of a seed
+        actions = system.sample_actions(int(cfg.rollout_length),
+                                        torch.Generator().manual_seed(int(init_seed)))
         data.append(system.rollout(actions), actions, 0)
         data.save(out / rundir.DATA)
-    logger = RunLogger(out, keep_before=None if done is None else done + 1)
+    done = 0 if ckpt is None else int(ckpt["iteration"])
+    logger = RunLogger(out, keep_before=None if ckpt is None else done + 1)
+    loop = _Loop(cfg, out, system, model, method, evaluator, data, method_gen, logger)
     try:
-        _loop(cfg, out, system, model, method, evaluator, data, method_gen, logger,
-              start=1 if done is None else done + 1,
-              eval_initial=bool(cfg.eval_initial) and done is None)
+        with stop_on_signals():
+            loop.iterate(start=done + 1, fresh=ckpt is None)
+    except Stop as stop:
+        data.save(out / rundir.DATA)
+        raise RunInterrupted(stop.signum, loop.done or done, str(out)) from None
     finally:
         logger.close()
+    log.info("run dir: %s (%d iterations done)", out, len(logger.records))
     return logger.records
 
 
-def _loop(cfg: DictConfig, out: Path, system: System, model: DynamicsModel, method: Method,
-          evaluator: Evaluator, data: Transitions, method_gen: torch.Generator,
-          logger: RunLogger, start: int, eval_initial: bool) -> None:
-    """Iterations ``start..n_iter``: propose, execute, append, refit, evaluate, save."""
-    times: dict[str, float] = {}
-    with phase_timer(times, "fit"):
-        _fit(model, system, data)
-    if eval_initial:
-        logger.log({"iteration": 0, "n_samples": len(data), **evaluator(model, data.visited()),
-                    "time": dict(times), "peak_rss_mb": peak_rss_mb()})
-        times = {}  # the D_init fit is reported by iteration 0
-    n_iter = int(cfg.n_iter)
-    f0 = system.features(system.x0)
-    for i in tqdm(range(start, n_iter + 1), desc=type(method).__name__, unit="iter",
-                  initial=start - 1, total=n_iter, disable=not cfg.progress):
-        with phase_timer(times, "plan"):
-            proposal = method.propose(model, system, method_gen)
-        if proposal.actions.shape != (method.rollout_length, system.d_u):
-            raise RuntimeError(f"{type(method).__name__} proposed actions of shape "
-                               f"{tuple(proposal.actions.shape)}, expected "
-                               f"({method.rollout_length}, {system.d_u})")
-        actions = system.clip(proposal.actions)
-        with phase_timer(times, "execute"):
-            states = system.rollout(actions)
-        plan = {**proposal.info, "entropy_planned": planned_entropy_sum(model, f0, actions)}
-        entropy = entropy_sum(model, system.features(states), actions)  # eq. 26, planning model
-        if proposal.target is not None:
-            plan.update(target_info(system, model, proposal.target, states))
-        data.append(states, actions, i)
-        data.save(out / rundir.DATA)  # collected data survive a failure below
-        with phase_timer(times, "fit"):
-            _fit(model, system, data)
-        with phase_timer(times, "evaluate"):
-            metrics = evaluator(model, data.visited())
-        logger.log({"iteration": i, "n_samples": len(data), **metrics, "entropy_sum": entropy,
-                    "plan": plan, "time": {k: times.get(k, 0.0) for k in PHASES},
-                    "peak_rss_mb": peak_rss_mb()})
-        model.save(out / rundir.MODEL)
-        rundir.save_checkpoint(out / rundir.CHECKPOINT, i, data, method_gen)
-        times = {}
-    logger.hparams({"seed": int(cfg.seed), "method": cfg.method._target_,
-                    "system": cfg.system._target_, "n_iter": n_iter})
+class _Loop(NamedTuple):
+    cfg: DictConfig
+    out: Path
+    system: System
+    model: DynamicsModel
+    method: Method
+    evaluator: Evaluator
+    data: Transitions
+    method_gen: torch.Generator
+    logger: RunLogger
+
+    @property
+    def done(self) -> int:
+        return self.logger.records[-1]["iteration"] if self.logger.records else 0
+
+    def _fit(self) -> dict[str, Any]:
+        s, d = self.system, self.data
+        return fit_record(self.model.fit(s.features(d.x), d.u, s.features(d.x_next)), s)
+
+    def iterate(self, start: int, fresh: bool) -> None:
+        """Iterations ``start..n_iter``: propose, execute, append, refit, evaluate, save."""
+        cfg, system, model, method, data = (self.cfg, self.system, self.model, self.method,
+                                            self.data)
+        times: dict[str, float] = {}
+        extra: dict[str, Any] = {}
+        if fresh:  # the D_init fit (a resumed run restores its fitted model instead)
+            with phase_timer(times, "fit"):
+                extra["fit_init"] = self._fit()
+        if fresh and cfg.eval_initial:
+            self.logger.log({"iteration": 0, "n_samples": len(data),
+                             **self.evaluator(model, data.visited()), **extra,
+                             "time": dict(times), "peak_rss_mb": peak_rss_mb()})
+            times, extra = {}, {}  # reported by iteration 0
+        f0 = system.features(system.x0)
+        for i in tqdm(range(start, int(cfg.n_iter) + 1), desc=type(method).__name__,
+                      unit="iter", initial=start - 1, total=int(cfg.n_iter),
+                      disable=not cfg.progress):
+            with phase_timer(times, "plan"):
+                proposal, plan = propose_or_fall_back(method, model, system, self.method_gen)
+            actions = system.clip(proposal.actions)
+            with phase_timer(times, "execute"):
+                states = system.rollout(actions)
+            plan["entropy_planned"] = planned_entropy_sum(model, f0, actions)
+            states, actions, execute = finite_prefix(states, actions)
+            entropy = entropy_sum(model, system.features(states), actions)  # eq. 26
+            if proposal.target is not None:
+                plan.update(target_info(system, model, proposal.target, states))
+            data.append(states, actions, i)
+            data.save(self.out / rundir.DATA)  # collected data survive a failure below
+            with phase_timer(times, "fit"):
+                fit = self._fit()
+            with phase_timer(times, "evaluate"):
+                metrics = self.evaluator(model, data.visited())
+            self.logger.log({"iteration": i, "n_samples": len(data), **metrics,
+                             "entropy_sum": entropy, "plan": plan, "execute": execute,
+                             "fit": fit, **extra, "time": {k: times.get(k, 0.0) for k in PHASES},
+                             "peak_rss_mb": peak_rss_mb()})
+            model.save(self.out / rundir.MODEL)
+            rundir.save_checkpoint(self.out / rundir.CHECKPOINT, {
+                "iteration": i, "data": data.state_dict(), "model": model.saved_state(),
+                "method_generator": self.method_gen.get_state()})
+            times, extra = {}, {}
+        self.logger.hparams({"seed": int(cfg.seed), "method": cfg.method._target_,
+                             "system": cfg.system._target_, "n_iter": int(cfg.n_iter)})

@@ -9,7 +9,8 @@ from conftest import CONF, compose_cfg
 from hydra.errors import ConfigCompositionException, MissingConfigException
 from hydra.utils import instantiate
 
-from glx.run import build, run
+from glx.build import build
+from glx.run import run
 
 GROUPS = {g: sorted(p.stem for p in (CONF / g).glob("*.yaml"))
           for g in ("system", "model", "method", "planner")}

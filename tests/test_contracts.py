@@ -11,7 +11,7 @@ import pytest
 import torch
 from conftest import CONF, compose_cfg
 
-from glx.run import build
+from glx.build import build
 
 D = torch.float64
 SYSTEMS = sorted(p.stem for p in (CONF / "system").glob("*.yaml"))

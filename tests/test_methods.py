@@ -6,7 +6,7 @@ import pytest
 import torch
 from hydra.utils import instantiate
 
-from glx.run import build
+from glx.build import build
 from glx.systems.base import System
 
 METHODS = ["random", "sepa", "info", "glob", "iglob"]

@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 import torch
 
+from glx.build import build
 from glx.logging import flatten, read_metrics
 from glx.models import DynamicsModel
-from glx.run import build, run
+from glx.run import run
 
 KEYS = {"iteration", "n_samples", "onestep_rmse", "onestep_mape", "longterm_rmse",
         "longterm_mape", "exploration_ratio", "entropy_sum", "time", "peak_rss_mb"}

@@ -61,3 +61,24 @@ def target_info(system: System, model: DynamicsModel, target: Tensor,
                                                        strict=True) if b],
             "target_closest_distance": float(dist.min()),
             "target_closest_step": int(dist.argmin())}
+
+
+def fit_record(report: dict[str, Any] | None, system: System) -> dict[str, Any]:
+    """A model's fit report for ``metrics.jsonl``, per-output lists named by GP state.
+
+    ``hyperparameters`` entries that hold one value per output (``outputscale``,
+    ``noise``) become ``{name: value}`` (so TensorBoard shows them); those with a
+    list per output (``lengthscale``, over the model's inputs) ``{name: [...]}``.
+    ``converged`` is 1.0 for a fit that ended on its own tolerance.
+    """
+    if not report:
+        return {}
+    out = {k: v for k, v in report.items() if k != "hyperparameters"}
+    out["converged"] = float(report.get("status") == "converged")
+    names = system.feature_names
+    for key, values in (report.get("hyperparameters") or {}).items():
+        if isinstance(values, list) and len(values) == len(names):
+            out[key] = dict(zip(names, values, strict=True))
+        else:
+            out[key] = values
+    return out

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import torch
@@ -40,7 +41,10 @@ def exploration_ratio(q: Tensor, low: Tensor, high: Tensor, bins: Sequence[int])
     """Fraction of grid cells visited (eq. 25).
 
     The box ``[low, high]`` is cut into ``bins`` equal cells per dimension; a state
-    visits the cell it falls in. States outside the box visit no cell.
+    visits the cell it falls in. States outside the box visit no cell. Cells are
+    counted as distinct index rows and the total with Python integers, so the
+    ratio is exact for any number of grid dimensions (a flat cell index would
+    overflow int64 beyond about 18 ten-bin dimensions).
 
     Args:
         q: visited states in grid coordinates, `N x g`.
@@ -52,6 +56,5 @@ def exploration_ratio(q: Tensor, low: Tensor, high: Tensor, bins: Sequence[int])
     q = q[inside]
     idx = ((q - low) / (high - low) * bins_t).floor().long()
     idx = torch.minimum(idx, bins_t - 1)  # the upper edge belongs to the last cell
-    strides = torch.cumprod(torch.cat([torch.ones(1, dtype=torch.long), bins_t[:-1]]), 0)
-    n_visited = torch.unique((idx * strides).sum(-1)).numel()
-    return n_visited / int(torch.prod(bins_t))
+    n_visited = torch.unique(idx, dim=0).shape[0] if len(idx) else 0
+    return n_visited / math.prod(int(b) for b in bins)

@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import logging
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from typing import Any
 
 import torch
 from torch import Tensor
 
+from glx.errors import PlanningError
 from glx.models.base import DynamicsModel
 from glx.systems.base import System
+
+log = logging.getLogger(__name__)
 
 
 def check_horizon(name: str, value: int, minimum: int = 1) -> int:
@@ -61,3 +66,30 @@ class Method(ABC):
     def propose(self, model: DynamicsModel, system: System,
                 generator: torch.Generator) -> Proposal:
         """Plan one iteration's actions; ``generator`` drives any randomness."""
+
+
+def propose_or_fall_back(method: Method, model: DynamicsModel, system: System,
+                         generator: torch.Generator) -> tuple[Proposal, dict[str, Any]]:
+    """``method.propose``, or uniform random actions where planning failed.
+
+    A planning problem whose every restart ended non-finite or raised
+    (``PlanningError``) leaves the iteration without a plan; the run then
+    executes random actions for that iteration rather than stopping, and the
+    returned ``plan`` info says so under ``fallback``. A proposal of the wrong
+    shape is a bug in the method and stops the run.
+
+    Returns:
+        The proposal and a copy of its ``info`` to log under ``plan/``.
+    """
+    try:
+        proposal = method.propose(model, system, generator)
+    except PlanningError as err:
+        log.warning("%s could not plan (%s); executing random actions this iteration",
+                    type(method).__name__, err)
+        actions = system.sample_actions(method.rollout_length, generator)
+        return Proposal(actions=actions), {"fallback": f"random: {err}"}
+    if proposal.actions.shape != (method.rollout_length, system.d_u):
+        raise RuntimeError(f"{type(method).__name__} proposed actions of shape "
+                           f"{tuple(proposal.actions.shape)}, expected "
+                           f"({method.rollout_length}, {system.d_u})")
+    return proposal, dict(proposal.info)

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 import torch
 from torch import Tensor
 
+from glx.io import atomic_write
 from glx.types import DTYPE, as_tensor
 
 if TYPE_CHECKING:
@@ -81,8 +82,18 @@ class DynamicsModel(ABC):
     ignored_inputs: tuple[int, ...] = ()
 
     @abstractmethod
-    def fit(self, f: Tensor, u: Tensor, f_next: Tensor) -> None:
-        """Fit on transitions: GP states `N x d_f`, actions `N x d_u`, next `N x d_f`."""
+    def fit(self, f: Tensor, u: Tensor, f_next: Tensor) -> dict[str, Any]:
+        """Fit on transitions: GP states `N x d_f`, actions `N x d_u`, next `N x d_f`.
+
+        Returns:
+            A JSON-ready report of the fit, recorded under ``fit`` in
+            ``metrics.jsonl`` (``{}`` if the model has nothing to report). glx's
+            own keys: ``status`` (``failed`` when the fit raised and the model fell
+            back to other parameters, named in ``fallback``), ``message``,
+            ``iterations``, ``mll`` and ``hyperparameters`` (per output lists).
+            A fit should not raise on data it cannot fit well: it falls back and
+            says so.
+        """
 
     @abstractmethod
     def predict(self, f: Tensor, u: Tensor) -> tuple[Tensor, Tensor]:
@@ -137,10 +148,26 @@ class DynamicsModel(ABC):
     def from_state(cls, state: dict[str, Any]) -> DynamicsModel:
         """Rebuild a model from ``state()``, predicting exactly as the saved one did."""
 
-    def save(self, path: str | Path) -> None:
-        """Write ``state()`` with this class's import path, for ``DynamicsModel.load``."""
+    def saved_state(self) -> dict[str, Any]:
+        """``state()`` with this class's import path as ``_target_``."""
         cls = type(self)
-        torch.save({"_target_": f"{cls.__module__}.{cls.__qualname__}", **self.state()}, path)
+        return {"_target_": f"{cls.__module__}.{cls.__qualname__}", **self.state()}
+
+    def save(self, path: str | Path) -> None:
+        """Write ``saved_state()`` (atomically), for ``DynamicsModel.load``."""
+        atomic_write(path, lambda fh: torch.save(self.saved_state(), fh))
+
+    @staticmethod
+    def from_saved(state: dict[str, Any], source: str = "model state") -> DynamicsModel:
+        """Rebuild a model from ``saved_state()``, importing the class its ``_target_`` names."""
+        target = state.get("_target_") if isinstance(state, dict) else None
+        if not isinstance(target, str) or "." not in target:
+            raise ValueError(f"{source}: not a glx model file (no _target_ naming its class)")
+        module, _, name = target.rpartition(".")
+        cls = getattr(importlib.import_module(module), name, None)
+        if not (isinstance(cls, type) and issubclass(cls, DynamicsModel)):
+            raise ValueError(f"{source}: _target_ {target!r} is not a DynamicsModel class")
+        return cls.from_state({k: v for k, v in state.items() if k != "_target_"})
 
     @staticmethod
     def load(path: str | Path) -> DynamicsModel:
@@ -148,15 +175,7 @@ class DynamicsModel(ABC):
 
         The class is imported from the file's ``_target_``; no refit happens.
         """
-        state = torch.load(path, weights_only=True)
-        target = state.get("_target_") if isinstance(state, dict) else None
-        if not isinstance(target, str) or "." not in target:
-            raise ValueError(f"{path}: not a glx model file (no _target_ naming its class)")
-        module, _, name = target.rpartition(".")
-        cls = getattr(importlib.import_module(module), name, None)
-        if not (isinstance(cls, type) and issubclass(cls, DynamicsModel)):
-            raise ValueError(f"{path}: _target_ {target!r} is not a DynamicsModel class")
-        return cls.from_state({k: v for k, v in state.items() if k != "_target_"})
+        return DynamicsModel.from_saved(torch.load(path, weights_only=True), str(path))
 
 
 def model_kwargs(system: System) -> dict[str, Any]:

@@ -10,9 +10,10 @@ from typing import Any
 
 import gpytorch
 import torch
-from botorch.exceptions.errors import ModelFittingError
 from botorch.exceptions.warnings import OptimizationWarning
 from botorch.fit import fit_gpytorch_mll
+from botorch.optim.core import OptimizationResult
+from botorch.optim.fit import fit_gpytorch_mll_scipy
 from gpytorch.constraints import Interval
 from gpytorch.kernels import RBFKernel, ScaleKernel
 from gpytorch.likelihoods import GaussianLikelihood
@@ -39,6 +40,15 @@ def _resolve_optimizer_warning(w: warnings.WarningMessage) -> bool:
         log.debug("hyperparameter fit: %s", w.message)
         return True
     return False
+
+
+def _status(result: OptimizationResult) -> str:
+    name = result.status.name
+    if name == "SUCCESS":
+        return "converged"
+    if name == "STOPPED":
+        return "maxiter"
+    return "line_search" if "LNSRCH" in result.message else "stopped"
 
 
 @contextmanager
@@ -176,13 +186,33 @@ class ExactGPModel(DynamicsModel):
             raise RuntimeError(f"ExactGPModel.{what} called before fit")
 
     # ------------------------------------------------------------------- fit
-    def fit(self, f: Tensor, u: Tensor, f_next: Tensor) -> None:
+    def fit(self, f: Tensor, u: Tensor, f_next: Tensor) -> dict[str, Any]:
+        """Maximise eq. 3 from fixed initial hyperparameters; report how it went.
+
+        A fit that raises (a Cholesky failure inside GPyTorch, botorch giving up)
+        keeps the run alive: the previous fit's hyperparameters are used (the
+        initial ones at the first fit), and the report says so. Building the
+        predictor escalates a diagonal jitter where the kernel matrix is not
+        positive definite, and falls back to the previous hyperparameters if even
+        that fails.
+
+        Returns:
+            ``status`` (``converged``; ``maxiter``; ``line_search``: L-BFGS-B stopped
+            in its line search, routine near bounds, the result is used; ``stopped``:
+            another L-BFGS-B stop, the result is used; ``failed``: the fit raised and
+            the ``fallback`` hyperparameters are used), ``message``,
+            ``iterations``, ``mll`` (eq. 3 summed over outputs, in scaled units, at
+            the hyperparameters in use), ``fallback`` (``None``, ``previous`` or
+            ``initial``), ``jitter`` and ``hyperparameters``.
+        """
         f, u, f_next = (t.to(DTYPE) for t in (f, u, f_next))
         z = self._inputs(f, u)
         y = self._targets(f, f_next)
         y_scale = y.pow(2).mean(0).sqrt().clamp_min(1e-8)
         ys = (y / y_scale).T.contiguous()  # m x N
         m = ys.shape[0]
+        previous = (None if self.lengthscale is None else
+                    (self.lengthscale, self.outputscale, self.noise))
         likelihood = GaussianLikelihood(batch_shape=torch.Size([m]),
                                         noise_constraint=Interval(*self.noise_bounds))
         gp = _BatchExactGP(z.expand(m, *z.shape), ys, likelihood,
@@ -191,19 +221,51 @@ class ExactGPModel(DynamicsModel):
             torch.ones(m, 1, z.shape[-1], dtype=DTYPE), *self.lengthscale_bounds)
         gp.covar_module.outputscale = torch.ones(m, dtype=DTYPE)
         likelihood.noise = torch.full((m, 1), 1e-4, dtype=DTYPE).clamp(*self.noise_bounds)
+        initial = self._read_hyperparameters(gp, m)
         mll = ExactMarginalLogLikelihood(likelihood, gp)
+        outcome: dict[str, OptimizationResult] = {}
+
+        def optimizer(mll, **kwargs):  # botorch's scipy fit, keeping its result
+            outcome["result"] = fit_gpytorch_mll_scipy(mll, **kwargs)
+            return outcome["result"]
+
+        report: dict[str, Any] = {"status": "converged", "message": "", "iterations": 0,
+                                  "fallback": None}
         with exact_settings():
             try:
-                fit_gpytorch_mll(mll, warning_handler=_resolve_optimizer_warning,
+                fit_gpytorch_mll(mll, optimizer=optimizer,
+                                 warning_handler=_resolve_optimizer_warning,
                                  optimizer_kwargs={"options": {"maxiter": self.fit_maxiter}})
-            except ModelFittingError as err:  # keep the run alive, loudly
-                log.warning("hyperparameter fit on N=%d failed (%s); keeping the initial "
-                            "hyperparameters for this iteration", len(f), err)
+                hyper = self._read_hyperparameters(gp, m)
+                result = outcome["result"]
+                report.update(status=_status(result), message=result.message,
+                              iterations=int(result.step))
+            except Exception as err:  # keep the run alive, loudly
+                fallback = "previous" if previous is not None else "initial"
+                hyper = previous if previous is not None else initial
+                report.update(status="failed", message=f"{type(err).__name__}: {err}",
+                              fallback=fallback)
+                log.warning("hyperparameter fit on N=%d failed (%s); using the %s "
+                            "hyperparameters", len(f), report["message"], fallback)
         self._data, self._gp, self.y_scale = (f, u, f_next), gp, y_scale
-        self._set_hyperparameters(
-            gp.covar_module.base_kernel.lengthscale.detach()[:, 0, :],
-            gp.covar_module.outputscale.detach(),
-            likelihood.noise.detach().reshape(m))
+        try:
+            self._set_hyperparameters(*hyper)
+        except torch.linalg.LinAlgError as err:
+            if previous is None or hyper is previous:
+                raise
+            log.warning("fitted hyperparameters give no Cholesky factor even with jitter "
+                        "(%s); using the previous fit's", err)
+            report.update(status="failed", message=f"LinAlgError: {err}", fallback="previous")
+            self._set_hyperparameters(*previous)
+        report.update(mll=float(self.predictor.log_likelihood.sum()),
+                      jitter=self.predictor.jitter, hyperparameters=self.hyperparameters())
+        return report
+
+    @staticmethod
+    def _read_hyperparameters(gp: _BatchExactGP, m: int) -> tuple[Tensor, Tensor, Tensor]:
+        return (gp.covar_module.base_kernel.lengthscale.detach()[:, 0, :].clone(),
+                gp.covar_module.outputscale.detach().clone(),
+                gp.likelihood.noise.detach().reshape(m).clone())
 
     def _set_hyperparameters(self, lengthscale: Tensor, outputscale: Tensor,
                              noise: Tensor) -> None:

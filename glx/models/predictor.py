@@ -8,6 +8,7 @@ took 36 ms against 622 ms for GPyTorch's posterior (``python benchmarks/speed.py
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
@@ -38,7 +39,9 @@ class ExactPredictor:
     alpha: Tensor  # m x N, times output_scale
     chol_inv_t: Tensor  # m x N x N, L^{-T}
     var_scale: Tensor  # m: output_scale^2
-    noise_var: Tensor  # m: noise variance in output units
+    noise_var: Tensor  # m: noise variance (plus any jitter) in output units
+    log_likelihood: Tensor  # m: eq. 3 per output, in the GP's units
+    jitter: float  # added to the noise variance where K + s_n^2 I was not positive definite
 
     @classmethod
     def build(cls, x: Tensor, y: Tensor, lengthscale: Tensor, outputscale: Tensor,
@@ -68,13 +71,16 @@ class ExactPredictor:
         x_sq = (xs**2).sum(-1)
         k = cls._kernel(xs, xs, x_sq, x_sq, outputscale)
         n = x.shape[0]
-        k = k + noise[:, None, None] * torch.eye(n, dtype=x.dtype)
-        chol = torch.linalg.cholesky(k)
+        eye = torch.eye(n, dtype=x.dtype)
+        chol, jitter = _cholesky(k + noise[:, None, None] * eye)
         alpha = torch.cholesky_solve(y[..., None], chol)[..., 0]
-        eye = torch.eye(n, dtype=x.dtype).expand_as(chol)
-        chol_inv = torch.linalg.solve_triangular(chol, eye, upper=False)
+        chol_inv = torch.linalg.solve_triangular(chol, eye.expand_as(chol), upper=False)
+        # eq. 3: -1/2 y' K^-1 y - 1/2 log|K| - N/2 log 2 pi, with log|K| = 2 sum log diag L
+        log_lik = (-0.5 * (y * alpha).sum(-1) - chol.diagonal(dim1=-2, dim2=-1).log().sum(-1)
+                   - 0.5 * n * math.log(2 * math.pi))
         return cls(xs, center, x_sq, weight, outputscale, alpha * out[:, None],
-                   chol_inv.transpose(-1, -2), out**2, noise * out**2)
+                   chol_inv.transpose(-1, -2), out**2, (noise + jitter) * out**2, log_lik,
+                   jitter)
 
     @staticmethod
     def _kernel(a: Tensor, b: Tensor, a_sq: Tensor, b_sq: Tensor, outputscale: Tensor):
@@ -94,3 +100,25 @@ class ExactPredictor:
         return mean.transpose(0, 1), var.transpose(0, 1) * self.var_scale
 
 
+#: relative jitters tried, in turn, where a kernel matrix is not positive definite
+JITTERS = (1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4)
+
+
+def _cholesky(k: Tensor) -> tuple[Tensor, float]:
+    """Cholesky factors of a batch `m x N x N`; escalate a diagonal jitter on failure.
+
+    Returns the factors and the jitter added to every diagonal (0.0 when none was
+    needed), ``JITTERS`` times the largest diagonal entry. Raises
+    ``torch.linalg.LinAlgError`` if even the largest jitter fails.
+    """
+    chol, info = torch.linalg.cholesky_ex(k)
+    if not bool(info.any()):
+        return chol, 0.0
+    eye = torch.eye(k.shape[-1], dtype=k.dtype)
+    scale = float(k.diagonal(dim1=-2, dim2=-1).abs().max())
+    for rel in JITTERS:
+        chol, info = torch.linalg.cholesky_ex(k + rel * scale * eye)
+        if not bool(info.any()):
+            return chol, rel * scale
+    raise torch.linalg.LinAlgError(
+        f"kernel matrix not positive definite even with jitter {JITTERS[-1] * scale:.3g}")

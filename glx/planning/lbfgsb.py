@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import time
 
 import numpy as np
@@ -9,8 +10,12 @@ import torch
 from botorch.optim.batched_lbfgs_b import fmin_l_bfgs_b_batched
 from torch import Tensor
 
+from glx.errors import PlanningError
 from glx.planning.base import Objective, Planner, PlanResult
 from glx.types import DTYPE
+
+log = logging.getLogger(__name__)
+_NONFINITE = 1e30  # what L-BFGS-B sees where the objective is NaN or infinite
 
 
 class LbfgsbPlanner(Planner):
@@ -50,24 +55,57 @@ class LbfgsbPlanner(Planner):
             x0[:k] = torch.maximum(torch.minimum(initial[:k], upper), lower)
 
         def func(x: np.ndarray, batch_indices=None) -> tuple[np.ndarray, np.ndarray]:
-            xt = torch.from_numpy(np.ascontiguousarray(x)).requires_grad_(True)
-            f = objective(xt)
-            if f.requires_grad:
-                (g,) = torch.autograd.grad(f.sum(), xt, allow_unused=True,
-                                           materialize_grads=True)
-            else:  # e.g. an entropy under a model whose variance is constant
-                g = torch.zeros_like(xt)
-            return f.detach().numpy().astype(np.float64), g.numpy().astype(np.float64)
+            f, g = _value_and_grad(objective, torch.from_numpy(np.ascontiguousarray(x)))
+            bad = ~(np.isfinite(f) & np.isfinite(g).all(-1))
+            # a restart at a non-finite point sees a flat plateau far above any real
+            # value: its line search backs off, and it stops there if it starts there
+            f[bad], g[bad] = _NONFINITE, 0.0
+            return f, g
 
         bounds = list(zip(lower.tolist(), upper.tolist(), strict=True))
         xs, fs, results = fmin_l_bfgs_b_batched(
             func, x0.numpy(), bounds=bounds, maxiter=self.maxiter, factr=None,
             ftol=self.ftol, pgtol=self.gtol, maxcor=self.maxcor, pass_batch_indices=True)
         xs, fs = torch.from_numpy(xs), torch.from_numpy(np.asarray(fs, dtype=np.float64))
-        fs = torch.where(torch.isfinite(fs), fs, torch.full_like(fs, float("inf")))
+        fs = torch.where(torch.isfinite(fs) & (fs < _NONFINITE / 2), fs,
+                         torch.full_like(fs, float("inf")))
+        if not bool(torch.isfinite(fs).any()):
+            raise PlanningError(f"none of the {self.restarts} restarts reached a finite "
+                                "objective value")
         best = int(torch.argmin(fs))
         return PlanResult(
             x=xs[best].clone(), fval=float(fs[best]), fvals=fs,
             iterations=torch.tensor([int(r["nit"]) for r in results]),
             converged=torch.tensor([int(r["status"]) == 0 for r in results]),
             runtime=time.perf_counter() - start)
+
+
+def _value_and_grad(objective: Objective, x: Tensor) -> tuple[np.ndarray, np.ndarray]:
+    """Objective values `b` and gradients `b x n`; rows whose evaluation raises get NaN.
+
+    The batch is evaluated at once; only if that raises are the rows evaluated one
+    by one, so one failing restart does not end the others.
+    """
+    try:
+        return _batch_value_and_grad(objective, x)
+    except Exception as err:
+        log.warning("planner objective raised on a batch of %d (%s); evaluating the "
+                    "restarts one by one", len(x), err)
+    f, g = np.full(len(x), np.nan), np.zeros(tuple(x.shape))
+    for i in range(len(x)):
+        try:
+            fi, gi = _batch_value_and_grad(objective, x[i:i + 1])
+            f[i], g[i] = fi[0], gi[0]
+        except Exception:  # noqa: S112 - this restart fails, the others go on
+            continue
+    return f, g
+
+
+def _batch_value_and_grad(objective: Objective, x: Tensor) -> tuple[np.ndarray, np.ndarray]:
+    xt = x.detach().clone().requires_grad_(True)
+    f = objective(xt)
+    if f.requires_grad:
+        (g,) = torch.autograd.grad(f.sum(), xt, allow_unused=True, materialize_grads=True)
+    else:  # e.g. an entropy under a model whose variance is constant
+        g = torch.zeros_like(xt)
+    return f.detach().numpy().astype(np.float64), g.numpy().astype(np.float64)

@@ -16,6 +16,8 @@ from glx.systems.base import System
 
 ASSETS = Path(__file__).with_name("assets")
 _HINGE, _SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
+_DIVERGED = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                              mujoco.mjtWarning.mjWARN_BADQACC)]
 
 
 def resolve_xml(xml_path: str | Path) -> Path:
@@ -91,7 +93,9 @@ class MujocoSim:
         """One step (``frame_skip`` MuJoCo steps) from joint states `B x nq`, `B x nv`.
 
         Actions `B x nu` are clipped to ``ctrl_range`` first: MuJoCo clamps the
-        control it applies but keeps the raw value in ``d.ctrl``.
+        control it applies but keeps the raw value in ``d.ctrl``. Where MuJoCo's
+        integration diverges (it then resets the state to ``qpos0`` with a warning)
+        the next state is NaN, so the loop sees the failure instead of a jump to x0.
         """
         m, d = self.model, self.data
         u = np.clip(u, self.ctrl_range[:, 0], self.ctrl_range[:, 1])
@@ -102,6 +106,8 @@ class MujocoSim:
             for _ in range(self.frame_skip):
                 mujoco.mj_step(m, d)
             qpos_next[b], qvel_next[b] = d.qpos, d.qvel
+            if any(d.warning[w].number for w in _DIVERGED):  # diverged, and MuJoCo reset it
+                qpos_next[b], qvel_next[b] = np.nan, np.nan
         return qpos_next, qvel_next
 
 

@@ -1,0 +1,60 @@
+"""Build a run's components from its config, checking everything before any work."""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+from hydra.errors import InstantiationException
+from hydra.utils import instantiate
+from omegaconf import DictConfig
+from omegaconf.errors import MissingMandatoryValue
+
+from glx.errors import UsageError
+from glx.evaluation import Evaluator
+from glx.methods.base import Method
+from glx.models.base import DynamicsModel, model_kwargs
+from glx.systems.base import System
+
+
+class Components(NamedTuple):
+    """What ``build`` makes from a config."""
+
+    system: System
+    model: DynamicsModel
+    method: Method
+    evaluator: Evaluator
+
+
+def _make(cfg: DictConfig, key: str, **kwargs: Any) -> Any:
+    """``instantiate(cfg[key])``; a component's refusal becomes a one-line ``UsageError``."""
+    try:
+        return instantiate(cfg[key], **kwargs)
+    except MissingMandatoryValue as err:
+        raise UsageError(f"{err.full_key} has no value: set {err.full_key}=...") from None
+    except InstantiationException as err:
+        cause = err.__cause__
+        if isinstance(cause, MissingMandatoryValue):
+            raise UsageError(f"{cause.full_key} has no value: set {cause.full_key}=...") from None
+        if isinstance(cause, ValueError | FileNotFoundError):
+            raise UsageError(f"{key} ({cfg[key]._target_}): {cause}") from None
+        raise
+
+
+def build(cfg: DictConfig) -> Components:
+    """Instantiate the run's components from ``cfg`` and check them before any work."""
+    for key in ("n_iter", "rollout_length"):
+        if int(cfg[key]) < 1:
+            raise UsageError(f"{key} must be a positive integer, got {cfg[key]}")
+    system: System = _make(cfg, "system")
+    model: DynamicsModel = _make(cfg, "model", **model_kwargs(system))
+    method: Method = _make(cfg, "method")
+    if method.rollout_length != int(cfg.rollout_length):
+        raise UsageError(
+            f"method {cfg.method._target_} executes {method.rollout_length} actions per "
+            f"iteration but every method on this system must execute rollout_length="
+            f"{cfg.rollout_length} (Table 1); check the method's horizons")
+    try:
+        evaluator = Evaluator(system, **cfg.evaluation)
+    except ValueError as err:
+        raise UsageError(str(err)) from None
+    return Components(system, model, method, evaluator)
