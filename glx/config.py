@@ -59,10 +59,13 @@ class GlxConfig:
 def hydra_subdir(output_dir: str, resume: Any) -> str | None:
     """Where Hydra writes this launch's ``.hydra/`` files (``hydra.output_subdir``).
 
-    A resumed launch writes none, so the files of the launch that started the run
-    stay as they were; any other launch writes ``.hydra``.
+    A launch that may resume (``resume=true|auto``) a dir that already holds a run
+    writes none, so the files of the launch that started the run stay as they were
+    (and a refused resume changes nothing); any other launch writes ``.hydra``.
     """
-    if resume in (True, "auto") and (Path(output_dir) / ".hydra" / "config.yaml").is_file():
+    out = Path(output_dir)
+    if resume in (True, "auto") and ((out / ".hydra" / "config.yaml").is_file()
+                                     or (out / "checkpoint.pt").is_file()):
         return None
     return ".hydra"
 

@@ -56,7 +56,8 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
     else:  # D_init: one random rollout from x0, shared by all methods of a seed
         actions = system.sample_actions(int(cfg.rollout_length),
                                         torch.Generator().manual_seed(int(init_seed)))
-        data.append(system.rollout(actions), actions, 0)
+        states, actions, _ = finite_prefix(system.rollout(actions), actions)
+        data.append(states, actions, 0)
         data.save(out / rundir.DATA)
     done = 0 if ckpt is None else int(ckpt["iteration"])
     logger = RunLogger(out, keep_before=None if ckpt is None else done + 1)

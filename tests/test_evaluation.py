@@ -97,3 +97,15 @@ def test_evaluator_data_do_not_depend_on_the_global_seed():
     # the first test trajectory starts at x0
     states, _ = sys.test_trajectories(2, 5, seed=7)
     assert torch.equal(states[0, 0], sys.x0)
+
+
+def test_exploration_ratio_is_exact_for_28_grid_coordinates():
+    """10^28 cells overflow an int64 flat index; the ratio must still be exact."""
+    g = 28
+    low, high = torch.zeros(g, dtype=D), torch.ones(g, dtype=D)
+    gen = torch.Generator().manual_seed(0)
+    q = torch.rand(50, g, generator=gen, dtype=D)
+    q = torch.cat([q, q[:7]])  # 7 repeats: 50 distinct cells
+    ratio = exploration_ratio(q, low, high, [10] * g)
+    assert ratio == 50 / 10**28 and ratio > 0
+    assert exploration_ratio(q[:, :19], low[:19], high[:19], [10] * 19) == 50 / 10**19

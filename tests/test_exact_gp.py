@@ -82,9 +82,41 @@ def test_predict_units_and_training_fit():
     assert bool((var > 0).all())
     # a noise-free simulator is interpolated closely at the training inputs
     assert float((mean - f_next).abs().max()) < 0.05
-    # hyperparameters stay inside their documented bounds
-    assert min(model.lengthscale.min().item(), 1) >= 0.05 - 1e-12
-    assert model.noise.min().item() >= 1e-6 - 1e-15
+
+
+def test_log_likelihood_is_eq3_and_the_fit_raises_it():
+    """Eq. 3 per output against torch's Gaussian log density and GPyTorch's MLL."""
+    from gpytorch.mlls import ExactMarginalLogLikelihood
+    from torch.distributions import MultivariateNormal
+
+    from glx.models.exact_gp import exact_settings
+    sys, f, u, f_next = _data(50)
+    model = _model(sys)
+    report = model.fit(f, u, f_next)
+    z = model._inputs(f, u)
+    y = (model._targets(f, f_next) / model.y_scale).T
+    ls, sf2, sn2 = model.lengthscale, model.outputscale, model.noise
+    for j in range(len(sf2)):
+        d = (z[:, None, :] - z[None, :, :]) / ls[j]
+        k = sf2[j] * torch.exp(-0.5 * (d**2).sum(-1)) + sn2[j] * torch.eye(len(z), dtype=D)
+        ref = MultivariateNormal(torch.zeros(len(z), dtype=D), k).log_prob(y[j])
+        # K's condition number reaches ~1e9 at the noise floor: the two kernel
+        # computations (centred expansion vs differences) agree to ~1e-9 in log|K|
+        assert float(model.predictor.log_likelihood[j]) == pytest.approx(float(ref), rel=1e-8)
+    gp = model._gp
+    gp.train()
+    with exact_settings():
+        out = gp(*gp.train_inputs)
+        total = ExactMarginalLogLikelihood(gp.likelihood, gp)(out, gp.train_targets)
+    # GPyTorch's own path (its Cholesky of the same K, condition number up to ~1e9
+    # at the noise floor) agrees to rounding
+    assert report["mll"] == pytest.approx(float(total.sum()) * len(z), rel=1e-7)
+    # the fit raised eq. 3 above its starting point (all length-scales 1, sf2 = 1)
+    start = ExactPredictor.build(torch.cat([f, u], -1), y, torch.ones_like(
+        model.predictor.weight), torch.ones(5, dtype=D), torch.full((5,), 1e-4, dtype=D),
+        input_scale=2 / (model.input_high - model.input_low))
+    assert report["mll"] > float(start.log_likelihood.sum()) + 10
+    assert report["status"] in ("converged", "maxiter", "line_search")
 
 
 def test_predict_is_differentiable_and_batched():

@@ -100,6 +100,7 @@ class ExactPredictor:
         return mean.transpose(0, 1), var.transpose(0, 1) * self.var_scale
 
 
+_cholesky_ex = torch.linalg.cholesky_ex  # one name to patch when testing the fallbacks
 #: relative jitters tried, in turn, where a kernel matrix is not positive definite
 JITTERS = (1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4)
 
@@ -111,13 +112,13 @@ def _cholesky(k: Tensor) -> tuple[Tensor, float]:
     needed), ``JITTERS`` times the largest diagonal entry. Raises
     ``torch.linalg.LinAlgError`` if even the largest jitter fails.
     """
-    chol, info = torch.linalg.cholesky_ex(k)
+    chol, info = _cholesky_ex(k)
     if not bool(info.any()):
         return chol, 0.0
     eye = torch.eye(k.shape[-1], dtype=k.dtype)
     scale = float(k.diagonal(dim1=-2, dim2=-1).abs().max())
     for rel in JITTERS:
-        chol, info = torch.linalg.cholesky_ex(k + rel * scale * eye)
+        chol, info = _cholesky_ex(k + rel * scale * eye)
         if not bool(info.any()):
             return chol, rel * scale
     raise torch.linalg.LinAlgError(

@@ -1,0 +1,403 @@
+"""Reliability: resume that checks, atomic files, interrupts, injected faults survived."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from conftest import SHRINK, compose_cfg
+
+from glx.errors import UsageError
+from glx.logging import read_metrics
+from glx.run import run
+
+ENV = {**os.environ, "MUJOCO_GL": "disable"}
+
+
+def _without_times(records: list[dict]) -> list[dict]:
+    out = []
+    for r in records:
+        r = {k: v for k, v in r.items() if k not in ("time", "peak_rss_mb")}
+        if "plan" in r:
+            r["plan"] = {k: v for k, v in r["plan"].items() if not k.endswith("/time")}
+        out.append(r)
+    return out
+
+
+def _glx(args: list[str], cwd: Path, **kwargs) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "glx", *args], cwd=cwd, env=ENV,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            **kwargs)
+
+
+# ------------------------------------------------------------------ resume
+@pytest.fixture
+def finished_random_run(small_cfg, tmp_path):
+    out = tmp_path / "run"
+    run(small_cfg("method=random", "n_iter=1"), output_dir=out)
+    return out
+
+
+def _snapshot(out: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+
+
+@pytest.mark.parametrize("overrides, match", [
+    (["method=iglob"], "method: glx.methods.Random -> glx.methods.IGlob"),
+    (["system=reacher3", "method=random"], "system: glx.systems.CartPole -> "
+                                           "glx.systems.MjcfSystem"),
+    (["method=random", "seed=3"], "seed: 0 -> 3"),
+    (["method=random", "evaluation.n_onestep=10"], "evaluation.n_onestep: 64 -> 10"),
+])
+def test_resume_refuses_a_different_run_before_any_work(finished_random_run, overrides,
+                                                        match):
+    before = _snapshot(finished_random_run)
+    cfg = compose_cfg([*overrides, "n_iter=2", "resume=true"])
+    with pytest.raises(UsageError, match=match):
+        run(cfg, output_dir=finished_random_run)
+    assert _snapshot(finished_random_run) == before  # nothing was touched
+
+
+def test_resume_true_needs_a_checkpoint(tmp_path):
+    with pytest.raises(UsageError, match=f"{tmp_path / 'empty'} holds no checkpoint.pt"):
+        run(compose_cfg(["method=random", "resume=true"]), output_dir=tmp_path / "empty")
+    assert not (tmp_path / "empty").exists()
+    with pytest.raises(UsageError, match="resume must be true, false or auto, got 'maybe'"):
+        run(compose_cfg(["method=random", "resume=maybe"]), output_dir=tmp_path / "x")
+
+
+def test_resume_auto_resumes_or_starts(small_cfg, tmp_path):
+    fresh = run(small_cfg("method=random", "n_iter=1", "resume=auto"), output_dir=tmp_path)
+    assert [r["iteration"] for r in fresh] == [1]
+    more = run(small_cfg("method=random", "n_iter=2", "resume=auto"), output_dir=tmp_path)
+    assert [r["iteration"] for r in more] == [1, 2]
+    assert more[0] == fresh[0]
+
+
+def test_a_corrupt_checkpoint_is_refused_and_kept(finished_random_run):
+    ckpt = finished_random_run / "checkpoint.pt"
+    ckpt.write_bytes(ckpt.read_bytes()[:100])  # truncated
+    before = _snapshot(finished_random_run)
+    for mode in ("true", "auto"):
+        with pytest.raises(UsageError, match="checkpoint.pt cannot be read"):
+            run(compose_cfg(["method=random", "n_iter=2", f"resume={mode}"]),
+                output_dir=finished_random_run)
+    assert _snapshot(finished_random_run) == before
+
+
+def test_command_line_refusals_are_one_line_and_leave_no_run_dir(finished_random_run,
+                                                                 tmp_path):
+    hydra_files = {p.name: p.read_bytes() for p in (finished_random_run / ".hydra").glob("*")} \
+        if (finished_random_run / ".hydra").exists() else {}
+    cases = [
+        ([f"hydra.run.dir={finished_random_run}", "method=iglob", "resume=true"],
+         "method: glx.methods.Random -> glx.methods.IGlob"),
+        ([f"hydra.run.dir={finished_random_run}", "system=reacher2", "method=random",
+          "resume=true"], "system: glx.systems.CartPole -> glx.systems.Reacher2"),
+        ([f"hydra.run.dir={tmp_path / 'none'}", "resume=true"], "holds no checkpoint.pt"),
+        ([f"hydra.run.dir={tmp_path / 'bad'}", "n_iter=0"], "n_iter must be a positive"),
+        ([f"hydra.run.dir={tmp_path / 'mjcf'}", "system=mjcf"], "system.xml_path has no value"),
+    ]
+    procs = [(_glx(args, cwd=tmp_path), match) for args, match in cases]
+    for proc, match in procs:
+        _, err = proc.communicate(timeout=300)
+        assert proc.returncode == 2, err
+        lines = [line for line in err.splitlines() if line.strip()]
+        assert len(lines) == 1 and lines[0].startswith("glx: error: ") and match in lines[0]
+    for name in ("none", "bad", "mjcf"):
+        assert not (tmp_path / name).exists()
+    assert {p.name: p.read_bytes() for p in (finished_random_run / ".hydra").glob("*")} \
+        == hydra_files
+
+
+def test_a_resumed_launch_keeps_the_original_hydra_files(tmp_path):
+    out = tmp_path / "run"
+    base = [f"hydra.run.dir={out}", "method=random", *SHRINK]
+    first = _glx([*[o for o in base if not o.startswith("n_iter")], "n_iter=1"], cwd=tmp_path)
+    assert first.wait(timeout=300) == 0
+    original = {p.name: p.read_bytes() for p in (out / ".hydra").iterdir()}
+    second = _glx([*[o for o in base if not o.startswith("n_iter")], "n_iter=2",
+                   "resume=true"], cwd=tmp_path)
+    assert second.wait(timeout=300) == 0, second.stderr.read()
+    assert {p.name: p.read_bytes() for p in (out / ".hydra").iterdir()} == original
+    assert [r["iteration"] for r in read_metrics(out / "metrics.jsonl")] == [1, 2]
+
+
+# ------------------------------------------------------------- interrupts
+_KILL_DURING_CHECKPOINT = textwrap.dedent("""
+    import sys, time
+    from pathlib import Path
+    import torch
+    import glx.rundir
+    sys.path.insert(0, {tests!r})
+    from conftest import compose_cfg
+    from glx.run import run
+
+    marker, calls, save = Path({marker!r}), [0], glx.rundir.torch.save
+
+    def slow_save(obj, fh):
+        calls[0] += getattr(fh, "name", "").endswith(".checkpoint.pt.tmp")
+        if calls[0] == 2:  # the second checkpoint: write half of it, then hang
+            fh.write(b"half a checkpoint")
+            fh.flush()
+            marker.write_text("writing")
+            time.sleep(600)
+        save(obj, fh)
+
+    glx.rundir.torch.save = slow_save
+    run(compose_cfg({overrides!r}), output_dir={out!r})
+""")
+
+
+def test_sigkill_during_a_checkpoint_write_then_resume_matches(tmp_path):
+    overrides = ["method=iglob", "n_iter=3"]
+    full = run(compose_cfg(overrides), output_dir=tmp_path / "full")
+    out, marker = tmp_path / "killed", tmp_path / "marker"
+    script = _KILL_DURING_CHECKPOINT.format(tests=str(Path(__file__).parent), marker=str(marker),
+                                            overrides=overrides, out=str(out))
+    proc = subprocess.Popen([sys.executable, "-c", script], env=ENV)
+    deadline = time.monotonic() + 240
+    while not marker.exists():
+        assert proc.poll() is None and time.monotonic() < deadline, "never reached the write"
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=60)
+    assert (out / ".checkpoint.pt.tmp").read_bytes() == b"half a checkpoint"
+    resumed = run(compose_cfg([*overrides, "resume=true"]), output_dir=out)
+    assert [r["iteration"] for r in resumed] == [1, 2, 3]
+    assert _without_times(read_metrics(out / "metrics.jsonl")) == _without_times(
+        json.loads(json.dumps(full)))
+    a, b = np.load(out / "data.npz"), np.load(tmp_path / "full" / "data.npz")
+    assert all(np.array_equal(a[k], b[k]) for k in a.files)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_saves_prints_the_resume_command_and_exits(tmp_path, signum):
+    out = tmp_path / "run"
+    args = [f"hydra.run.dir={out}", "method=random",
+            *[o for o in SHRINK if not o.startswith(("n_iter", "model.fit_maxiter"))],
+            "n_iter=30", "model.fit_maxiter=500"]
+    proc = _glx(args, cwd=tmp_path)
+    deadline = time.monotonic() + 240
+    while not (out / "metrics.jsonl").exists() or not read_metrics(out / "metrics.jsonl"):
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    proc.send_signal(signum)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signum
+    assert "Traceback" not in err
+    (line,) = [line for line in err.splitlines() if line.startswith("glx: interrupted")]
+    command = line.split("resume with: ", 1)[1]
+    assert command.startswith("python -m glx ") and f"hydra.run.dir={out}" in command
+    assert "resume=true" in command and "n_iter=30" in command
+    done = read_metrics(out / "metrics.jsonl")
+    data = np.load(out / "data.npz")
+    # every rollout of a completed iteration is in data.npz (and maybe the next one's)
+    assert np.bincount(data["iteration"])[: len(done) + 1].tolist() == [8] * (len(done) + 1)
+    assert list((out / "tb").glob("events.out.tfevents.*"))
+
+
+# ---------------------------------------------------------------- faults
+def _data(out: Path) -> dict[str, np.ndarray]:
+    with np.load(out / "data.npz") as npz:
+        return {k: npz[k] for k in npz.files}
+
+
+def _assert_prefix(data: dict, reference: dict, n: int) -> None:
+    """The first ``n`` transitions of ``data`` are exactly ``reference``'s."""
+    for k in ("x", "u", "x_next", "iteration"):
+        np.testing.assert_array_equal(data[k][:n], reference[k][:n])
+
+
+def test_a_fit_that_raises_falls_back_to_the_previous_hyperparameters(small_cfg, tmp_path,
+                                                                      monkeypatch):
+    import glx.models.exact_gp as eg
+    real, calls = eg.fit_gpytorch_mll, [0]
+
+    def flaky(*args, **kwargs):
+        calls[0] += 1
+        if calls[0] == 3:  # D_init, iteration 1, then iteration 2's fit fails
+            from gpytorch.utils.errors import NotPSDError
+            raise NotPSDError("Matrix not positive definite after repeatedly adding jitter")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(eg, "fit_gpytorch_mll", flaky)
+    records = run(small_cfg("method=iglob", "n_iter=3"), output_dir=tmp_path)
+    fits = [r["fit"] for r in records]
+    assert [f["status"] for f in fits][1] == "failed" and fits[1]["fallback"] == "previous"
+    assert "NotPSDError" in fits[1]["message"]
+    assert fits[1]["outputscale"] == fits[0]["outputscale"]
+    assert fits[1]["lengthscale"] == fits[0]["lengthscale"]
+    assert fits[0]["fallback"] is None and fits[2]["fallback"] is None
+    assert all(np.isfinite(r["onestep_rmse"]["thetadot"]) for r in records)
+    assert np.bincount(_data(tmp_path)["iteration"]).tolist() == [8, 8, 8, 8]
+    lines = read_metrics(tmp_path / "metrics.jsonl")
+    assert lines[1]["fit"]["fallback"] == "previous"
+
+
+def test_the_first_fit_failing_falls_back_to_the_initial_hyperparameters(small_cfg, tmp_path,
+                                                                         monkeypatch):
+    import glx.models.exact_gp as eg
+    real, calls = eg.fit_gpytorch_mll, [0]
+
+    def first_fails(*args, **kwargs):
+        calls[0] += 1
+        if calls[0] == 1:
+            raise RuntimeError("boom")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(eg, "fit_gpytorch_mll", first_fails)
+    records = run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path)
+    init = records[0]["fit_init"]
+    assert init["status"] == "failed" and init["fallback"] == "initial"
+    assert list(init["outputscale"].values()) == pytest.approx([1.0] * 5, rel=1e-12)
+    assert records[0]["fit"]["status"] != "failed"
+
+
+def test_a_cholesky_failure_escalates_jitter_and_is_recorded(small_cfg, tmp_path,
+                                                           monkeypatch):
+    import glx.models.predictor as pred
+    real, calls = pred._cholesky_ex, []
+
+    def fails_twice(k):  # the plain factorisation and the first jitter fail
+        calls.append(float(k.diagonal(dim1=-2, dim2=-1).max()))
+        chol, info = real(k)
+        return (chol, torch.ones_like(info)) if len(calls) % 3 in (1, 2) else (chol, info)
+
+    monkeypatch.setattr(pred, "_cholesky_ex", fails_twice)
+    records = run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path)
+    fit = records[0]["fit"]
+    # the second jitter level, relative to the largest diagonal entry, was used
+    assert fit["jitter"] == pytest.approx(pred.JITTERS[1] * calls[3], rel=1e-12)
+    assert fit["status"] != "failed" and fit["fallback"] is None
+    assert np.isfinite(records[0]["onestep_rmse"]["y"])
+
+
+def test_a_kernel_beyond_any_jitter_uses_the_previous_fit(small_cfg, tmp_path, monkeypatch):
+    import glx.models.predictor as pred
+    real, builds = pred._cholesky_ex, [0]
+    orig_build = pred.ExactPredictor.build.__func__
+
+    def counting_build(cls, *args, **kwargs):
+        builds[0] += 1
+        return orig_build(cls, *args, **kwargs)
+
+    def fails_on_third_build(k):
+        chol, info = real(k)
+        return (chol, torch.ones_like(info)) if builds[0] == 3 else (chol, info)
+
+    monkeypatch.setattr(pred.ExactPredictor, "build", classmethod(counting_build))
+    monkeypatch.setattr(pred, "_cholesky_ex", fails_on_third_build)
+    records = run(small_cfg("method=random", "n_iter=2"), output_dir=tmp_path)
+    # builds: D_init fit, iteration 1, iteration 2 (fails), then the previous fit's
+    assert records[1]["fit"]["fallback"] == "previous"
+    assert "LinAlgError" in records[1]["fit"]["message"]
+    assert records[1]["fit"]["outputscale"] == records[0]["fit"]["outputscale"]
+
+
+@pytest.mark.parametrize("fault", ["nan", "raise"])
+def test_planning_with_no_finite_restart_falls_back_to_random_actions(small_cfg, tmp_path,
+                                                                      monkeypatch, fault):
+    import glx.methods.planned as planned
+
+    def broken(model, f0, actions):
+        if fault == "raise":
+            raise RuntimeError("objective exploded")
+        return torch.full((len(f0),), float("nan"), dtype=torch.float64) + 0 * actions.sum()
+
+    monkeypatch.setattr(planned, "trajectory_entropy", broken)
+    records = run(small_cfg("method=iglob", "n_iter=2"), output_dir=tmp_path)
+    for r in records:
+        assert r["plan"]["fallback"].startswith("random: none of the 2 restarts")
+    data = _data(tmp_path)
+    assert np.bincount(data["iteration"]).tolist() == [8, 8, 8]
+    assert np.all(np.abs(data["u"]) <= 3.5)
+
+
+def test_the_best_finite_restart_wins_when_some_are_not_finite():
+    from glx.planning import LbfgsbPlanner
+
+    d = torch.float64
+
+    def objective(x):  # NaN in one corner of the box; a quadratic elsewhere
+        f = ((x - 0.3) ** 2).sum(-1)
+        bad = (x[:, 0] > 0.85) & (x[:, 1] > 0.85)
+        return torch.where(bad, torch.full_like(f, float("nan")), f)
+
+    init = torch.tensor([[0.9, 0.9], [-0.5, 0.1], [0.95, 0.99]], dtype=d)
+    res = LbfgsbPlanner(restarts=3, maxiter=50).minimize(
+        objective, -torch.ones(2, dtype=d), torch.ones(2, dtype=d), torch.Generator(),
+        initial=init)
+    assert torch.isinf(res.fvals[[0, 2]]).all() and float(res.fvals[1]) < 1e-20
+    torch.testing.assert_close(res.x, torch.tensor([0.3, 0.3], dtype=d))
+
+
+def test_a_non_finite_simulator_state_ends_the_rollout_and_keeps_what_came_before(
+        small_cfg, tmp_path, monkeypatch):
+    from glx.systems import CartPole
+    clean = tmp_path / "clean"
+    run(small_cfg("method=random", "n_iter=2"), output_dir=clean)
+    real, calls = CartPole.step, [0]
+
+    def diverges(self, x, u):
+        calls[0] += len(x) == 1  # rollouts from x0 (the evaluator steps batches)
+        nxt = real(self, x, u)
+        if calls[0] == 8 + 5 and len(x) == 1:  # the 5th step of iteration 1's rollout
+            nxt = torch.full_like(nxt, float("nan"))
+        return nxt
+
+    monkeypatch.setattr(CartPole, "step", diverges)
+    faulty = tmp_path / "faulty"
+    records = run(small_cfg("method=random", "n_iter=2"), output_dir=faulty)
+    assert records[0]["execute"] == {"steps": 4, "stopped": True}
+    assert records[1]["execute"] == {"steps": 8, "stopped": False}
+    data, reference = _data(faulty), _data(clean)
+    assert np.bincount(data["iteration"]).tolist() == [8, 4, 8]
+    _assert_prefix(data, reference, 8 + 4)  # D_init and the 4 transitions before the fault
+    assert np.isfinite(data["x_next"]).all() and records[0]["n_samples"] == 12
+    assert records[0]["fit"]["status"] != "failed"  # refitted on what was kept
+
+
+def test_mujoco_divergence_is_a_non_finite_state():
+    from glx.systems import MjcfSystem
+    sys_ = MjcfSystem(xml_path="reacher3")
+    qpos, qvel = sys_.sim.step(np.zeros((2, 3)), np.array([[1e30, 0, 0], [1.0, 0, 0]]),
+                               np.zeros((2, 3)))
+    assert np.isnan(qpos[0]).all() and np.isnan(qvel[0]).all()
+    assert np.isfinite(qpos[1]).all() and np.isfinite(qvel[1]).all()
+
+
+# ------------------------------------------------------------ fit report
+def test_fit_status_is_in_metrics_and_tensorboard(small_cfg, tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    records = run(small_cfg("method=sepa", "n_iter=2"), output_dir=tmp_path)
+    for r in records:
+        fit = r["fit"]
+        assert fit["status"] in ("converged", "maxiter", "line_search", "stopped")
+        assert fit["iterations"] >= 1 and np.isfinite(fit["mll"])
+        assert set(fit["outputscale"]) == {"y", "ydot", "sin_theta", "cos_theta", "thetadot"}
+        assert all(len(v) == 6 for v in fit["lengthscale"].values())  # 5 GP states + u
+    assert "fit_init" in records[0] and "fit_init" not in records[1]
+    acc = EventAccumulator(str(tmp_path / "tb"), size_guidance={"scalars": 0})
+    acc.Reload()
+    tags = set(acc.Tags()["scalars"])
+    assert {"fit/mll", "fit/iterations", "fit/converged", "fit/noise/y",
+            "fit/outputscale/thetadot", "execute/steps"} <= tags
+    assert [e.value for e in acc.Scalars("fit/mll")] == pytest.approx(
+        [r["fit"]["mll"] for r in records], rel=1e-6)
+
+
+def test_run_dir_is_logged_at_start_and_end(small_cfg, tmp_path, caplog):
+    with caplog.at_level("INFO", logger="glx"):
+        run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path)
+    lines = [r.getMessage() for r in caplog.records if "run dir:" in r.getMessage()]
+    assert len(lines) == 2 and all(str(tmp_path) in m for m in lines)
