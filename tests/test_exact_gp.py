@@ -103,14 +103,14 @@ def test_log_likelihood_is_eq3_and_the_fit_raises_it():
         # K's condition number reaches ~1e9 at the noise floor: the two kernel
         # computations (centred expansion vs differences) agree to ~1e-9 in log|K|
         assert float(model.predictor.log_likelihood[j]) == pytest.approx(float(ref), rel=1e-8)
-    gp = model._gp
+    gp = model._gpytorch_model(z, y.contiguous(), (ls, sf2, sn2))
     gp.train()
     with exact_settings():
         out = gp(*gp.train_inputs)
         total = ExactMarginalLogLikelihood(gp.likelihood, gp)(out, gp.train_targets)
     # GPyTorch's own path (its Cholesky of the same K, condition number up to ~1e9
     # at the noise floor) agrees to rounding
-    assert report["mll"] == pytest.approx(float(total.sum()) * len(z), rel=1e-7)
+    assert report["mll"] == pytest.approx(float(total.detach().sum()) * len(z), rel=1e-7)
     # the fit raised eq. 3 above its starting point (all length-scales 1, sf2 = 1)
     start = ExactPredictor.build(torch.cat([f, u], -1), y, torch.ones_like(
         model.predictor.weight), torch.ones(5, dtype=D), torch.full((5,), 1e-4, dtype=D),
@@ -169,7 +169,9 @@ def test_bad_model_options(kw, match):
 
 
 
-def test_a_failed_fit_keeps_the_run_alive(monkeypatch, caplog):
+@pytest.mark.parametrize("fitter, target", [("batched", "maximise_mll"),
+                                             ("botorch", "fit_gpytorch_mll")])
+def test_a_failed_fit_keeps_the_run_alive(monkeypatch, caplog, fitter, target):
     from botorch.exceptions.errors import ModelFittingError
 
     import glx.models.exact_gp as eg
@@ -177,12 +179,12 @@ def test_a_failed_fit_keeps_the_run_alive(monkeypatch, caplog):
     def fail(*args, **kwargs):
         raise ModelFittingError("All attempts to fit the model have failed.")
 
-    monkeypatch.setattr(eg, "fit_gpytorch_mll", fail)
+    monkeypatch.setattr(eg, target, fail)
     sys, f, u, f_next = _data(30)
-    model = _model(sys)
+    model = _model(sys, fitter=fitter)
     with caplog.at_level("WARNING"):
-        model.fit(f, u, f_next)
-    assert "failed" in caplog.text
+        report = model.fit(f, u, f_next)
+    assert "failed" in caplog.text and report["fallback"] == "initial"
     mean, var = model.predict(f, u)
     assert torch.isfinite(mean).all() and torch.isfinite(var).all()
     torch.testing.assert_close(model.outputscale, torch.ones(5, dtype=D))  # initial values

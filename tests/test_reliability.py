@@ -221,7 +221,7 @@ def _assert_prefix(data: dict, reference: dict, n: int) -> None:
 def test_a_fit_that_raises_falls_back_to_the_previous_hyperparameters(small_cfg, tmp_path,
                                                                       monkeypatch):
     import glx.models.exact_gp as eg
-    real, calls = eg.fit_gpytorch_mll, [0]
+    real, calls = eg.maximise_mll, [0]
 
     def flaky(*args, **kwargs):
         calls[0] += 1
@@ -230,7 +230,7 @@ def test_a_fit_that_raises_falls_back_to_the_previous_hyperparameters(small_cfg,
             raise NotPSDError("Matrix not positive definite after repeatedly adding jitter")
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(eg, "fit_gpytorch_mll", flaky)
+    monkeypatch.setattr(eg, "maximise_mll", flaky)
     records = run(small_cfg("method=iglob", "n_iter=3"), output_dir=tmp_path)
     fits = [r["fit"] for r in records]
     assert [f["status"] for f in fits][1] == "failed" and fits[1]["fallback"] == "previous"
@@ -247,7 +247,7 @@ def test_a_fit_that_raises_falls_back_to_the_previous_hyperparameters(small_cfg,
 def test_the_first_fit_failing_falls_back_to_the_initial_hyperparameters(small_cfg, tmp_path,
                                                                          monkeypatch):
     import glx.models.exact_gp as eg
-    real, calls = eg.fit_gpytorch_mll, [0]
+    real, calls = eg.maximise_mll, [0]
 
     def first_fails(*args, **kwargs):
         calls[0] += 1
@@ -255,7 +255,7 @@ def test_the_first_fit_failing_falls_back_to_the_initial_hyperparameters(small_c
             raise RuntimeError("boom")
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(eg, "fit_gpytorch_mll", first_fails)
+    monkeypatch.setattr(eg, "maximise_mll", first_fails)
     records = run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path)
     init = records[0]["fit_init"]
     assert init["status"] == "failed" and init["fallback"] == "initial"

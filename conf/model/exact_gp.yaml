@@ -6,3 +6,5 @@ lengthscale_bounds: [0.05, 50.0]   # inputs scaled to [-1, 1] by fixed bounds
 outputscale_bounds: [1.0e-3, 1.0e3]  # outputs divided by their RMS
 noise_bounds: [1.0e-6, 1.0e-1]
 fit_maxiter: 500
+fitter: batched          # batched: each output its own L-BFGS-B problem (glx) | botorch: fit_gpytorch_mll
+fit_starts: 3            # batched fitter: starts per output (initial, previous fit, random)

@@ -22,11 +22,13 @@ from gpytorch.mlls import ExactMarginalLogLikelihood
 from torch import Tensor
 
 from glx.models.base import DynamicsModel
+from glx.models.mll import maximise_mll
 from glx.models.predictor import ExactPredictor
 from glx.types import DTYPE
 
 log = logging.getLogger(__name__)
 TARGETS = ("next", "delta")
+FITTERS = ("batched", "botorch")
 
 
 def _resolve_optimizer_warning(w: warnings.WarningMessage) -> bool:
@@ -133,6 +135,8 @@ class ExactGPModel(DynamicsModel):
         outputscale_bounds: Sequence[float] = (1e-3, 1e3),
         noise_bounds: Sequence[float] = (1e-6, 1e-1),
         fit_maxiter: int = 500,
+        fitter: str = "batched",
+        fit_starts: int = 3,
     ) -> None:
         super().__init__(input_low=input_low, input_high=input_high, d_f=d_f,
                          invariant_dims=invariant_dims)
@@ -143,8 +147,12 @@ class ExactGPModel(DynamicsModel):
                                ("noise_bounds", noise_bounds)]:
             if not 0 < lo < hi:
                 raise ValueError(f"model.{name} must satisfy 0 < low < high, got {[lo, hi]}")
-        if int(fit_maxiter) < 1:
-            raise ValueError(f"model.fit_maxiter must be >= 1, got {fit_maxiter}")
+        if int(fit_maxiter) < 1 or int(fit_starts) < 1:
+            raise ValueError(f"model.fit_maxiter and model.fit_starts must be >= 1, got "
+                             f"{fit_maxiter} and {fit_starts}")
+        if fitter not in FITTERS:
+            raise ValueError(f"model.fitter must be one of {FITTERS}, got {fitter!r}")
+        self.fitter, self.fit_starts = fitter, int(fit_starts)
         self.target = target
         self.drop_invariant = bool(drop_invariant)
         self.ignored_inputs = self.invariant_dims if self.drop_invariant else ()
@@ -161,7 +169,6 @@ class ExactGPModel(DynamicsModel):
         self._delta = self.delta_mask.to(DTYPE) if bool(self.delta_mask.any()) else None
         # set by fit (or from_state)
         self._data: tuple[Tensor, Tensor, Tensor] | None = None
-        self._gp: _BatchExactGP | None = None
         self.y_scale: Tensor | None = None
         self.lengthscale: Tensor | None = None
         self.outputscale: Tensor | None = None
@@ -187,67 +194,59 @@ class ExactGPModel(DynamicsModel):
 
     # ------------------------------------------------------------------- fit
     def fit(self, f: Tensor, u: Tensor, f_next: Tensor) -> dict[str, Any]:
-        """Maximise eq. 3 from fixed initial hyperparameters; report how it went.
+        """Maximise eq. 3; report how it went.
 
-        A fit that raises (a Cholesky failure inside GPyTorch, botorch giving up)
-        keeps the run alive: the previous fit's hyperparameters are used (the
-        initial ones at the first fit), and the report says so. Building the
-        predictor escalates a diagonal jitter where the kernel matrix is not
-        positive definite, and falls back to the previous hyperparameters if even
-        that fails.
+        ``fitter="batched"`` (the default) maximises each output's eq. 3 as its own
+        L-BFGS-B problem from ``fit_starts`` starts (the fixed initial values, the
+        previous fit's values, then random ones) and keeps the best start per
+        output (``glx.models.mll``). ``fitter="botorch"`` runs botorch's
+        ``fit_gpytorch_mll`` on the GPyTorch model from the initial values, all
+        outputs as one problem.
+
+        A fit that raises keeps the run alive: the previous fit's hyperparameters
+        are used (the initial ones at the first fit), and the report says so.
+        Building the predictor escalates a diagonal jitter where the kernel matrix
+        is not positive definite, and falls back to the previous hyperparameters
+        if even that fails.
 
         Returns:
             ``status`` (``converged``; ``maxiter``; ``line_search``: L-BFGS-B stopped
             in its line search, routine near bounds, the result is used; ``stopped``:
             another L-BFGS-B stop, the result is used; ``failed``: the fit raised and
             the ``fallback`` hyperparameters are used), ``message``,
-            ``iterations``, ``mll`` (eq. 3 summed over outputs, in scaled units, at
-            the hyperparameters in use), ``fallback`` (``None``, ``previous`` or
-            ``initial``), ``jitter`` and ``hyperparameters``.
+            ``iterations`` (of the slowest output), ``mll`` (eq. 3 summed over
+            outputs, in scaled units, at the hyperparameters in use), ``fallback``
+            (``None``, ``previous`` or ``initial``), ``jitter``,
+            ``hyperparameters``, and for the batched fitter ``best_start`` (per
+            output: 0 initial, 1 previous, then random).
         """
         f, u, f_next = (t.to(DTYPE) for t in (f, u, f_next))
         z = self._inputs(f, u)
         y = self._targets(f, f_next)
         y_scale = y.pow(2).mean(0).sqrt().clamp_min(1e-8)
         ys = (y / y_scale).T.contiguous()  # m x N
-        m = ys.shape[0]
-        previous = (None if self.lengthscale is None else
+        m, d = ys.shape[0], z.shape[-1]
+        previous = (None if self.lengthscale is None or self.lengthscale.shape != (m, d) else
                     (self.lengthscale, self.outputscale, self.noise))
-        likelihood = GaussianLikelihood(batch_shape=torch.Size([m]),
-                                        noise_constraint=Interval(*self.noise_bounds))
-        gp = _BatchExactGP(z.expand(m, *z.shape), ys, likelihood,
-                           self.lengthscale_bounds, self.outputscale_bounds).to(DTYPE)
-        gp.covar_module.base_kernel.lengthscale = torch.clamp(
-            torch.ones(m, 1, z.shape[-1], dtype=DTYPE), *self.lengthscale_bounds)
-        gp.covar_module.outputscale = torch.ones(m, dtype=DTYPE)
-        likelihood.noise = torch.full((m, 1), 1e-4, dtype=DTYPE).clamp(*self.noise_bounds)
-        initial = self._read_hyperparameters(gp, m)
-        mll = ExactMarginalLogLikelihood(likelihood, gp)
-        outcome: dict[str, OptimizationResult] = {}
-
-        def optimizer(mll, **kwargs):  # botorch's scipy fit, keeping its result
-            outcome["result"] = fit_gpytorch_mll_scipy(mll, **kwargs)
-            return outcome["result"]
-
+        initial = (torch.ones(m, d, dtype=DTYPE).clamp(*self.lengthscale_bounds),
+                   torch.ones(m, dtype=DTYPE).clamp(*self.outputscale_bounds),
+                   torch.full((m,), 1e-4, dtype=DTYPE).clamp(*self.noise_bounds))
         report: dict[str, Any] = {"status": "converged", "message": "", "iterations": 0,
                                   "fallback": None}
-        with exact_settings():
-            try:
-                fit_gpytorch_mll(mll, optimizer=optimizer,
-                                 warning_handler=_resolve_optimizer_warning,
-                                 optimizer_kwargs={"options": {"maxiter": self.fit_maxiter}})
-                hyper = self._read_hyperparameters(gp, m)
-                result = outcome["result"]
-                report.update(status=_status(result), message=result.message,
-                              iterations=int(result.step))
-            except Exception as err:  # keep the run alive, loudly
-                fallback = "previous" if previous is not None else "initial"
-                hyper = previous if previous is not None else initial
-                report.update(status="failed", message=f"{type(err).__name__}: {err}",
-                              fallback=fallback)
-                log.warning("hyperparameter fit on N=%d failed (%s); using the %s "
-                            "hyperparameters", len(f), report["message"], fallback)
-        self._data, self._gp, self.y_scale = (f, u, f_next), gp, y_scale
+        try:
+            if self.fitter == "botorch":
+                hyper, info = self._fit_botorch(z, ys, initial)
+            else:
+                hyper, info = self._fit_batched(z, ys, initial, previous)
+            report.update(info)
+        except Exception as err:  # keep the run alive, loudly
+            fallback = "previous" if previous is not None else "initial"
+            hyper = previous if previous is not None else initial
+            report.update(status="failed", message=f"{type(err).__name__}: {err}",
+                          fallback=fallback)
+            log.warning("hyperparameter fit on N=%d failed (%s); using the %s "
+                        "hyperparameters", len(f), report["message"], fallback)
+        self._data, self.y_scale = (f, u, f_next), y_scale
         try:
             self._set_hyperparameters(*hyper)
         except torch.linalg.LinAlgError as err:
@@ -260,6 +259,66 @@ class ExactGPModel(DynamicsModel):
         report.update(mll=float(self.predictor.log_likelihood.sum()),
                       jitter=self.predictor.jitter, hyperparameters=self.hyperparameters())
         return report
+
+    def _fit_batched(self, z: Tensor, ys: Tensor, initial: tuple[Tensor, Tensor, Tensor],
+                     previous: tuple[Tensor, Tensor, Tensor] | None
+                     ) -> tuple[tuple[Tensor, Tensor, Tensor], dict[str, Any]]:
+        m, d = ys.shape[0], z.shape[-1]
+        pack = lambda h: torch.cat([h[0], h[1][:, None], h[2][:, None]], -1)  # noqa: E731
+        starts = [pack(initial)] + ([pack(previous)] if previous is not None else [])
+        bounds = torch.tensor([self.lengthscale_bounds] * d + [self.outputscale_bounds,
+                                                              self.noise_bounds], dtype=DTYPE)
+        # random starts, log-uniform in the inner part of the bounds; seeded by the
+        # data size, so that a fit is a function of its data and the previous fit
+        gen = torch.Generator().manual_seed(int(len(z)))
+        inner = torch.tensor([[0.1, 10.0]] * (d + 1) + [[1e-6, 1e-2]], dtype=DTYPE)
+        lo = torch.maximum(inner[:, 0], bounds[:, 0]).log()
+        hi = torch.minimum(inner[:, 1], bounds[:, 1]).log()
+        while len(starts) < self.fit_starts:
+            starts.append((lo + (hi - lo) * torch.rand(m, d + 2, generator=gen,
+                                                      dtype=DTYPE)).exp())
+        res = maximise_mll(z, ys, torch.stack(starts, dim=1), bounds, maxiter=self.fit_maxiter)
+        if not bool(torch.isfinite(res.mll).all()):
+            raise RuntimeError("no start gave a positive-definite kernel matrix for outputs "
+                               f"{(~torch.isfinite(res.mll)).nonzero().flatten().tolist()}")
+        status = ("converged" if all(s == 0 for s in res.status) else
+                  "maxiter" if any(s == 1 for s in res.status) else
+                  "line_search" if any("LNSRCH" in msg for msg in res.messages) else "stopped")
+        info = {"status": status, "message": "; ".join(sorted(set(res.messages))),
+                "iterations": max(res.iterations), "best_start": res.best_start}
+        return (res.lengthscale, res.outputscale, res.noise), info
+
+    def _gpytorch_model(self, z: Tensor, ys: Tensor,
+                        hyper: tuple[Tensor, Tensor, Tensor]) -> _BatchExactGP:
+        """The GPyTorch model of eq. 2 on ``(z, ys)`` with the given hyperparameters."""
+        m = ys.shape[0]
+        likelihood = GaussianLikelihood(batch_shape=torch.Size([m]),
+                                        noise_constraint=Interval(*self.noise_bounds))
+        gp = _BatchExactGP(z.expand(m, *z.shape), ys, likelihood,
+                           self.lengthscale_bounds, self.outputscale_bounds).to(DTYPE)
+        lengthscale, outputscale, noise = hyper
+        gp.covar_module.base_kernel.lengthscale = lengthscale[:, None, :]
+        gp.covar_module.outputscale = outputscale
+        likelihood.noise = noise[:, None]
+        return gp
+
+    def _fit_botorch(self, z: Tensor, ys: Tensor, initial: tuple[Tensor, Tensor, Tensor]
+                     ) -> tuple[tuple[Tensor, Tensor, Tensor], dict[str, Any]]:
+        gp = self._gpytorch_model(z, ys, initial)
+        mll = ExactMarginalLogLikelihood(gp.likelihood, gp)
+        outcome: dict[str, OptimizationResult] = {}
+
+        def optimizer(mll, **kwargs):  # botorch's scipy fit, keeping its result
+            outcome["result"] = fit_gpytorch_mll_scipy(mll, **kwargs)
+            return outcome["result"]
+
+        with exact_settings():
+            fit_gpytorch_mll(mll, optimizer=optimizer, warning_handler=_resolve_optimizer_warning,
+                             optimizer_kwargs={"options": {"maxiter": self.fit_maxiter}})
+        result = outcome["result"]
+        return self._read_hyperparameters(gp, ys.shape[0]), {
+            "status": _status(result), "message": result.message,
+            "iterations": int(result.step)}
 
     @staticmethod
     def _read_hyperparameters(gp: _BatchExactGP, m: int) -> tuple[Tensor, Tensor, Tensor]:
@@ -310,7 +369,8 @@ class ExactGPModel(DynamicsModel):
                        "lengthscale_bounds": list(self.lengthscale_bounds),
                        "outputscale_bounds": list(self.outputscale_bounds),
                        "noise_bounds": list(self.noise_bounds),
-                       "fit_maxiter": self.fit_maxiter},
+                       "fit_maxiter": self.fit_maxiter, "fitter": self.fitter,
+                       "fit_starts": self.fit_starts},
             "data": {"f": f, "u": u, "f_next": f_next},
             "hyperparameters": {"lengthscale": self.lengthscale,
                                 "outputscale": self.outputscale, "noise": self.noise,
@@ -331,12 +391,14 @@ class ExactGPModel(DynamicsModel):
         """GPyTorch's own posterior (latent mean, latent variance) in scaled units.
 
         A slow path kept for testing the fast predictor against; `B x m` each.
-        Only available on the model object that ran ``fit``.
         """
-        if self._gp is None:
-            raise RuntimeError("reference_posterior needs the model object that ran fit")
+        self._require_fit("reference_posterior")
+        tf, tu, tf_next = self._data
+        ys = (self._targets(tf, tf_next) / self.y_scale).T.contiguous()
+        gp = self._gpytorch_model(self._inputs(tf, tu), ys,
+                                  (self.lengthscale, self.outputscale, self.noise))
+        gp.eval()
         z = self._inputs(f, u)
-        self._gp.eval()
         with torch.no_grad(), exact_settings(), gpytorch.settings.fast_pred_var(False):
-            post = self._gp(z.expand(self._gp.train_targets.shape[0], *z.shape))
+            post = gp(z.expand(ys.shape[0], *z.shape))
             return post.mean.T, post.variance.T

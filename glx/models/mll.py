@@ -1,0 +1,176 @@
+"""Eq. 3 for a batch of independent SE-ARD GPs, and its maximisation per problem.
+
+Why by hand: GPyTorch + botorch's ``fit_gpytorch_mll`` optimise all outputs of a
+batched GP as one problem, so every output runs until the slowest has converged,
+and each evaluation goes through GPyTorch's module and linear-operator machinery.
+Here eq. 3 is the few batched linear-algebra calls it is (kernel, Cholesky,
+triangular solve), differentiated by autograd, and botorch's batched L-BFGS-B
+(``fmin_l_bfgs_b_batched``) runs one independent problem per output and start:
+each stops on its own test and leaves the batch. Measured in
+``benchmarks/runtime.py`` (fit section) and ``benchmarks/results/runtime.md``.
+It is checked against GPyTorch's ``ExactMarginalLogLikelihood`` in the tests.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from botorch.optim.batched_lbfgs_b import fmin_l_bfgs_b_batched
+from torch import Tensor
+
+from glx.types import DTYPE
+
+_NONFINITE = 1e30  # what L-BFGS-B sees where K is not positive definite
+
+
+def se_kernel(z: Tensor, lengthscale: Tensor, outputscale: Tensor) -> Tensor:
+    """``sf2 exp(-1/2 |(z_i - z_j) / l|^2)`` for a batch of problems (eq. 2 without noise).
+
+    Args:
+        z: inputs, `N x D` (shared) or `b x N x D`.
+        lengthscale: `b x D`; outputscale: `b`.
+
+    Returns:
+        `b x N x N`. Distances as GPyTorch computes them (inputs centred, the
+        ``|a|^2 + |b|^2 - 2ab`` expansion, exact zeros on the diagonal).
+    """
+    zs = z / lengthscale[:, None, :]
+    zs = zs - zs.mean(dim=-2, keepdim=True)
+    sq = (zs**2).sum(-1)
+    d2 = (sq[:, :, None] + sq[:, None, :] - 2 * zs @ zs.transpose(-1, -2)).clamp_min(0.0)
+    eye = torch.eye(d2.shape[-1], dtype=torch.bool)
+    d2 = d2.masked_fill(eye, 0.0)
+    return outputscale[:, None, None] * torch.exp(-0.5 * d2)
+
+
+def log_marginal_likelihood(z: Tensor, y: Tensor, lengthscale: Tensor, outputscale: Tensor,
+                            noise: Tensor) -> Tensor:
+    """Eq. 3 for each of ``b`` independent GPs on the same inputs.
+
+    ``-1/2 y' (K + sn2 I)^-1 y - 1/2 log|K + sn2 I| - N/2 log 2 pi``; NaN where
+    ``K + sn2 I`` has no Cholesky factor. Differentiable (autograd).
+
+    Args:
+        z: inputs `N x D`; y: targets `b x N`.
+        lengthscale: `b x D`; outputscale, noise: `b`.
+
+    Returns:
+        `b`.
+    """
+    return _mll(z, y, lengthscale, outputscale, noise)[0]
+
+
+def _mll(z: Tensor, y: Tensor, lengthscale: Tensor, outputscale: Tensor, noise: Tensor):
+    n = z.shape[-2]
+    kse = se_kernel(z, lengthscale, outputscale)
+    k = kse + noise[:, None, None] * torch.eye(n, dtype=z.dtype)
+    chol, info = torch.linalg.cholesky_ex(k)
+    alpha = torch.cholesky_solve(y[..., None], chol)[..., 0]
+    mll = (-0.5 * (y * alpha).sum(-1) - chol.diagonal(dim1=-2, dim2=-1).log().sum(-1)
+           - 0.5 * n * math.log(2 * math.pi))
+    return torch.where(info == 0, mll, torch.full_like(mll, float("nan"))), kse, chol, alpha
+
+
+@torch.no_grad()
+def mll_and_grad(z: Tensor, y: Tensor, log_params: Tensor) -> tuple[Tensor, Tensor]:
+    """Eq. 3 and its gradient in ``log_params = [log l_1..l_D, log sf2, log sn2]``.
+
+    The gradient in closed form, ``d eq.3 / d theta = 1/2 tr(W dK/d theta)`` with
+    ``W = alpha alpha' - K^-1``: ``dK/d log sf2 = K_se``, ``dK/d log sn2 = sn2 I``,
+    ``dK/d log l_d = K_se * (z_d - z_d')^2 / l_d^2``; the last is summed with two
+    matmuls. Autograd through the Cholesky factor gives the same numbers at 2-5x
+    the cost (55 ms against 16 ms for 15 problems at N = 205, measured here).
+
+    Args:
+        z: inputs `N x D`; y: targets `b x N`; log_params: `b x (D+2)`.
+
+    Returns:
+        ``(mll, grad)``: `b` and `b x (D+2)`; NaN rows where K has no Cholesky factor.
+    """
+    d = z.shape[-1]
+    e = log_params.exp()
+    ls, sf2, sn2 = e[:, :d], e[:, d], e[:, d + 1]
+    mll, kse, chol, alpha = _mll(z, y, ls, sf2, sn2)
+    ok = torch.isfinite(mll)
+    if not bool(ok.all()):  # a failed factor is partial: invert a harmless stand-in
+        chol = torch.where(ok[:, None, None], chol, torch.eye(chol.shape[-1], dtype=chol.dtype))
+    w = alpha[:, :, None] * alpha[:, None, :] - torch.cholesky_inverse(chol)
+    a = w * kse  # b x N x N, symmetric
+    zs = z / ls[:, None, :]
+    zs = zs - zs.mean(dim=-2, keepdim=True)
+    g_ls = (zs**2 * a.sum(-1)[:, :, None]).sum(-2) - (zs * (a @ zs)).sum(-2)
+    g_sf = 0.5 * a.sum((-1, -2))
+    g_sn = 0.5 * sn2 * w.diagonal(dim1=-2, dim2=-1).sum(-1)
+    grad = torch.cat([g_ls, g_sf[:, None], g_sn[:, None]], dim=-1)
+    return mll, torch.where(ok[:, None], grad, torch.nan)
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """The best start of each output's problem.
+
+    Attributes:
+        lengthscale: `m x D`; outputscale, noise: `m` (the GP's scaled units).
+        mll: eq. 3 per output at those values, `m`.
+        iterations: L-BFGS-B iterations of the winning start, `m`.
+        status: per output: 0 converged, 1 iteration limit, 2 another stop
+            (usually the line search), as scipy's L-BFGS-B reports it.
+        messages: scipy's message per output.
+        best_start: index of the winning start per output, `m`.
+    """
+
+    lengthscale: Tensor
+    outputscale: Tensor
+    noise: Tensor
+    mll: Tensor
+    iterations: list[int]
+    status: list[int]
+    messages: list[str]
+    best_start: list[int]
+
+
+def maximise_mll(z: Tensor, y: Tensor, starts: Tensor, bounds: Tensor, *,
+                 maxiter: int = 500, ftol: float = 1e-9, gtol: float = 1e-5,
+                 maxcor: int = 10) -> FitResult:
+    """Maximise eq. 3 for each output from several starts, each an independent problem.
+
+    Parameters are optimised as logs, ``[log l_1..l_D, log sf2, log sn2]``, within
+    box bounds (L-BFGS-B handles them directly); the objective is ``-eq. 3 / N``.
+
+    Args:
+        z: inputs `N x D`; y: targets `m x N`.
+        starts: initial parameters `m x S x (D+2)`, not logs.
+        bounds: `(D+2) x 2`, ``[low, high]`` per parameter, not logs.
+    """
+    m, s, p = starts.shape
+    n, d = z.shape
+    log_bounds = bounds.to(DTYPE).log()
+    theta0 = starts.to(DTYPE).log().clamp(log_bounds[:, 0], log_bounds[:, 1]).reshape(m * s, p)
+    y_rows = y.repeat_interleave(s, dim=0)  # row r is output r // s
+
+    def func(x: np.ndarray, batch_indices=None) -> tuple[np.ndarray, np.ndarray]:
+        idx = torch.as_tensor(batch_indices if batch_indices is not None else range(len(x)))
+        mll, grad = mll_and_grad(z, y_rows[idx], torch.from_numpy(np.ascontiguousarray(x)))
+        f, g = (-mll / n).numpy().copy(), (-grad / n).numpy().copy()
+        bad = ~(np.isfinite(f) & np.isfinite(g).all(-1))
+        f[bad], g[bad] = _NONFINITE, 0.0
+        return f, g
+
+    xs, fs, results = fmin_l_bfgs_b_batched(
+        func, theta0.numpy(), bounds=[tuple(b) for b in log_bounds.tolist()], maxiter=maxiter,
+        factr=None, ftol=ftol, pgtol=gtol, maxcor=maxcor, pass_batch_indices=True)
+    loss = torch.as_tensor(np.asarray(fs, dtype=np.float64)).reshape(m, s)
+    loss = torch.where(loss < _NONFINITE / 2, loss, torch.full_like(loss, float("inf")))
+    best = loss.argmin(dim=1)
+    rows = torch.arange(m) * s + best
+    theta = torch.from_numpy(xs)[rows].exp()
+    return FitResult(
+        lengthscale=theta[:, :d], outputscale=theta[:, d], noise=theta[:, d + 1],
+        mll=-loss[torch.arange(m), best] * n,
+        iterations=[int(results[r]["nit"]) for r in rows.tolist()],
+        status=[int(results[r]["status"]) for r in rows.tolist()],
+        messages=[str(results[r]["message"]) for r in rows.tolist()],
+        best_start=best.tolist())
