@@ -201,3 +201,29 @@ def test_line_search_stops_count_as_a_finished_fit():
         warnings.warn("ABNORMAL_TERMINATION_IN_LNSRCH", OptimizationWarning, stacklevel=1)
         warnings.warn("something else", UserWarning, stacklevel=1)
     assert [_resolve_optimizer_warning(w) for w in caught] == [True, False]
+
+
+@pytest.mark.parametrize("variance", [True, False])
+def test_hand_written_backward_matches_autograd(variance):
+    """The predictor's closed-form gradient against autograd through its own forward."""
+    sys, f, u, f_next = _data(70)
+    model = _model(sys, noise_bounds=(1e-4, 0.1))
+    model.fit(f, u, f_next)
+    pred = model.predictor
+    gen = torch.Generator().manual_seed(4)
+    z = torch.cat([sys.features(sys.sample_states(9, gen)), sys.sample_actions(9, gen)], -1)
+    w_mean = torch.randn(9, 5, generator=gen, dtype=D)
+    w_var = torch.randn(9, 5, generator=gen, dtype=D)
+
+    def loss(mean, var):
+        return (mean * w_mean).sum() + ((var * w_var).sum() if var is not None else 0.0)
+
+    z1 = z.clone().requires_grad_(True)
+    (g_ours,) = torch.autograd.grad(loss(*pred(z1, variance)), z1)
+    z2 = z.clone().requires_grad_(True)
+    mean, var, *_ = pred._forward(z2, variance)  # plain torch ops, autograd's gradient
+    var = None if var is None else var.T * pred.var_scale
+    (g_ref,) = torch.autograd.grad(loss(mean.T, var), z2)
+    torch.testing.assert_close(g_ours, g_ref, rtol=1e-9, atol=1e-9)
+    m1, v1 = pred(z, variance)
+    assert torch.equal(m1, mean.T.detach()) and (v1 is None) == (not variance)

@@ -27,7 +27,8 @@ class Glob(GlobalLocalMethod):
         steer, reach = self.steer(model, system, x_star, self.M, generator)
         head = torch.cat([steer, u_star[None]])
         with torch.no_grad():  # eq. 15: x_{M+1} under the model
-            states, _ = model.mean_rollout(system.features(system.x0)[None], head[None])
+            states, _ = model.mean_rollout(system.features(system.x0)[None], head[None],
+                                           variance=False)
         _, local, traj = self.informative_trajectory(model, system, self.T, generator,
                                                      f0=states[0, -1])
         return Proposal(actions=torch.cat([head, local]), target=x_star,

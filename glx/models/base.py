@@ -120,12 +120,19 @@ class DynamicsModel(ABC):
         _, var = self.predict(f, u)
         return gaussian_entropy(var)
 
-    def mean_rollout(self, f0: Tensor, actions: Tensor) -> tuple[Tensor, Tensor]:
+    def predict_mean(self, f: Tensor, u: Tensor) -> Tensor:
+        """The predictive mean alone, `... x d_f` (override where it is cheaper)."""
+        return self.predict(f, u)[0]
+
+    def mean_rollout(self, f0: Tensor, actions: Tensor,
+                     variance: bool = True) -> tuple[Tensor, Tensor | None]:
         """Shoot through the predictive mean, ``x_{t+1} = mu(x_t, u_t)`` (eqs. 15, 22).
 
         Args:
             f0: start GP states, `b x d_f`.
             actions: `b x H x d_u`.
+            variance: also return the variances (``False``: ``None``, and only
+                ``predict_mean`` is called, e.g. for the reach cost).
 
         Returns:
             ``(states, var)``: visited GP states `b x (H+1) x d_f` (``f0`` first) and
@@ -133,10 +140,13 @@ class DynamicsModel(ABC):
         """
         f, states, variances = f0, [f0], []
         for t in range(actions.shape[1]):
-            f, var = self.predict(f, actions[:, t])
+            if variance:
+                f, var = self.predict(f, actions[:, t])
+                variances.append(var)
+            else:
+                f = self.predict_mean(f, actions[:, t])
             states.append(f)
-            variances.append(var)
-        return torch.stack(states, dim=1), torch.stack(variances, dim=1)
+        return torch.stack(states, dim=1), torch.stack(variances, dim=1) if variance else None
 
     # ----------------------------------------------------------- persistence
     @abstractmethod

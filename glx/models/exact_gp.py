@@ -341,14 +341,21 @@ class ExactGPModel(DynamicsModel):
 
     # --------------------------------------------------------------- predict
     def predict(self, f: Tensor, u: Tensor) -> tuple[Tensor, Tensor]:
+        return self._predict(f, u, variance=True)
+
+    def predict_mean(self, f: Tensor, u: Tensor) -> Tensor:
+        return self._predict(f, u, variance=False)[0]
+
+    def _predict(self, f: Tensor, u: Tensor, variance: bool) -> tuple[Tensor, Tensor | None]:
         self._require_fit("predict")
         shape = f.shape[:-1]
         f2 = f.reshape(-1, f.shape[-1])
-        mean, var = self.predictor(torch.cat([f2, u.reshape(-1, u.shape[-1])], -1))
+        mean, var = self.predictor(torch.cat([f2, u.reshape(-1, u.shape[-1])], -1), variance)
         if self._delta is not None:
             mean = mean + f2 * self._delta
-        var = var + self.predictor.noise_var
-        return mean.reshape(*shape, -1), var.reshape(*shape, -1)
+        if var is not None:
+            var = (var + self.predictor.noise_var).reshape(*shape, -1)
+        return mean.reshape(*shape, -1), var
 
     def hyperparameters(self) -> dict[str, list]:
         """Fitted hyperparameters in the model's scaled units, per output."""

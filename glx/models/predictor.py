@@ -87,17 +87,59 @@ class ExactPredictor:
         sq = a_sq[..., :, None] + b_sq[..., None, :] - 2 * a @ b.transpose(-1, -2)
         return outputscale[:, None, None] * torch.exp(-0.5 * sq.clamp_min(0.0))
 
-    def __call__(self, z: Tensor) -> tuple[Tensor, Tensor]:
+    def __call__(self, z: Tensor, variance: bool = True) -> tuple[Tensor, Tensor | None]:
         """Latent mean and variance at inputs ``z`` (`B x D`), each `B x m`, in output units.
 
-        Add ``noise_var`` for the variance of an observation.
+        Add ``noise_var`` for the variance of an observation. ``variance=False``
+        skips the variance (``None``), the step's largest matmul. Differentiable
+        in ``z`` through a hand-written backward (``_PredictStep``).
         """
+        return _PredictStep.apply(z, self, variance)
+
+    def _forward(self, z: Tensor, variance: bool):
         zs = z[None] * self.weight[:, None, :] - self.center  # m x B x D
         k = self._kernel(zs, self.x_scaled, (zs**2).sum(-1), self.x_sq, self.outputscale)
         mean = (k @ self.alpha[..., None])[..., 0]
+        if not variance:
+            return mean, None, zs, k, None, None
         v = k @ self.chol_inv_t  # m x B x N
-        var = (self.outputscale[:, None] - (v**2).sum(-1)).clamp_min(0.0)
-        return mean.transpose(0, 1), var.transpose(0, 1) * self.var_scale
+        latent = self.outputscale[:, None] - (v**2).sum(-1)
+        return mean, latent.clamp_min(0.0), zs, k, v, latent > 0
+
+
+class _PredictStep(torch.autograd.Function):
+    """One exact-GP prediction with its gradient in closed form (eqs. 5, 6).
+
+    Why by hand: a shooting planner chains tens of these steps per objective
+    evaluation, and at a few hundred training points each step costs what its
+    op count costs, not what its FLOPs cost. Autograd records ~35 small ops per
+    step and replays as many backwards; this backward is five:
+    ``d mu / d k = alpha``, ``d sigma^2 / d k = -2 L^-T L^-1 k``, and
+    ``d k_n / d z = k_n (x_n - z) / l^2``, summed with two matmuls. Measured on a
+    41-step cart-pole rollout, 8 restarts, N = 205: see benchmarks/results/runtime.md.
+    """
+
+    @staticmethod
+    def forward(ctx, z: Tensor, pred: ExactPredictor, variance: bool):
+        mean, var, zs, k, v, positive = pred._forward(z, variance)
+        ctx.pred, ctx.variance = pred, variance
+        ctx.save_for_backward(zs, k, v, positive)
+        out_var = None if var is None else (var.transpose(0, 1) * pred.var_scale)
+        return mean.transpose(0, 1), out_var
+
+    @staticmethod
+    def backward(ctx, grad_mean: Tensor | None, grad_var: Tensor | None):
+        pred = ctx.pred
+        zs, k, v, positive = ctx.saved_tensors
+        g = torch.zeros_like(k)  # d loss / d k, m x B x N
+        if grad_mean is not None:
+            g = g + grad_mean.transpose(0, 1)[..., None] * pred.alpha[:, None, :]
+        if ctx.variance and grad_var is not None:
+            s = grad_var.transpose(0, 1) * pred.var_scale[:, None] * positive
+            g = g - 2 * s[..., None] * (v @ pred.chol_inv_t.transpose(-1, -2))
+        c = g * k
+        dzs = c @ pred.x_scaled - c.sum(-1, keepdim=True) * zs  # m x B x D
+        return (dzs * pred.weight[:, None, :]).sum(0), None, None
 
 
 _cholesky_ex = torch.linalg.cholesky_ex  # one name to patch when testing the fallbacks

@@ -58,7 +58,7 @@ def reach_cost(model: DynamicsModel, f0: Tensor, actions: Tensor, target: Tensor
     Returns:
         `b`.
     """
-    states, _ = model.mean_rollout(f0, actions)
+    states, _ = model.mean_rollout(f0, actions, variance=False)  # the cost needs no variance
     err = states - (target[:, None] if target.ndim == 2 else target)
     running = (err[:, :-1] ** 2 * Q).sum((-1, -2)) + (actions**2 * R).sum((-1, -2))
     return running + (err[:, -1] ** 2 * Q_T).sum(-1)
