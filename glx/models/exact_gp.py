@@ -357,6 +357,13 @@ class ExactGPModel(DynamicsModel):
             var = (var + self.predictor.noise_var).reshape(*shape, -1)
         return mean.reshape(*shape, -1), var
 
+    def mean_rollout(self, f0: Tensor, actions: Tensor,
+                     variance: bool = True) -> tuple[Tensor, Tensor | None]:
+        """``DynamicsModel.mean_rollout`` as one fused op (``ExactPredictor.mean_rollout``)."""
+        self._require_fit("mean_rollout")
+        states, var = self.predictor.mean_rollout(f0, actions, self._delta, variance)
+        return states, (var + self.predictor.noise_var if variance else None)
+
     def hyperparameters(self) -> dict[str, list]:
         """Fitted hyperparameters in the model's scaled units, per output."""
         self._require_fit("hyperparameters")

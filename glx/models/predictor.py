@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import torch
 from torch import Tensor
@@ -96,27 +97,136 @@ class ExactPredictor:
         """
         return _PredictStep.apply(z, self, variance)
 
+    # views and derived factors of the hot loop, computed once per predictor
+    @cached_property
+    def _weight3(self) -> Tensor:
+        return self.weight[:, None, :]
+
+    @cached_property
+    def _x_scaled_t(self) -> Tensor:
+        return self.x_scaled.transpose(-1, -2).contiguous()
+
+    @cached_property
+    def _x_sq3(self) -> Tensor:
+        return self.x_sq[:, None, :]
+
+    @cached_property
+    def _log_outputscale3(self) -> Tensor:
+        return self.outputscale.log()[:, None, None]
+
+    @cached_property
+    def _chol_inv(self) -> Tensor:
+        return self.chol_inv_t.transpose(-1, -2).contiguous()
+
+    @cached_property
+    def _alpha3(self) -> Tensor:
+        return self.alpha[..., None]
+
     def _forward(self, z: Tensor, variance: bool):
-        zs = z[None] * self.weight[:, None, :] - self.center  # m x B x D
-        k = self._kernel(zs, self.x_scaled, (zs**2).sum(-1), self.x_sq, self.outputscale)
-        mean = (k @ self.alpha[..., None])[..., 0]
+        """The prediction's tensors, in as few ops as possible (no autograd here).
+
+        Returns ``(mean m x B, latent var m x B or None, zs, k, v, positive)``.
+        """
+        zs = torch.addcmul(-self.center, z[None], self._weight3)  # m x B x D
+        sq = torch.baddbmm((zs * zs).sum(-1, keepdim=True) + self._x_sq3, zs,
+                           self._x_scaled_t, alpha=-2)
+        k = sq.clamp_min_(0.0).mul_(-0.5).add_(self._log_outputscale3).exp_()  # m x B x N
+        mean = torch.bmm(k, self._alpha3)[..., 0]
         if not variance:
             return mean, None, zs, k, None, None
-        v = k @ self.chol_inv_t  # m x B x N
-        latent = self.outputscale[:, None] - (v**2).sum(-1)
+        v = torch.bmm(k, self.chol_inv_t)  # m x B x N
+        latent = self.outputscale[:, None] - (v * v).sum(-1)
         return mean, latent.clamp_min(0.0), zs, k, v, latent > 0
+
+    def mean_rollout(self, f0: Tensor, actions: Tensor, delta: Tensor | None,
+                     variance: bool) -> tuple[Tensor, Tensor | None]:
+        """``x_{t+1} = mu(x_t, u_t)`` (+ ``delta * x_t``), the whole rollout as one op.
+
+        Args:
+            f0: `b x d_f`; actions: `b x H x d_u`; delta: `d_f` mask of outputs
+                predicted as differences, or ``None``.
+
+        Returns:
+            States `b x (H+1) x d_f` and latent variances `b x H x d_f` (output
+            units, no noise) or ``None``; differentiable through ``_Rollout``.
+        """
+        return _Rollout.apply(f0, actions, self, delta, variance)
+
+    def _backward(self, zs: Tensor, k: Tensor, v: Tensor | None, positive: Tensor | None,
+                  grad_mean: Tensor | None, grad_var: Tensor | None) -> Tensor:
+        """d loss / d z of one prediction, from the loss's gradients in mean and variance.
+
+        ``d mu / d k = alpha``, ``d sigma^2 / d k = -2 L^-T L^-1 k`` and
+        ``d k_n / d z = k_n (x_n - z) * weight^2``, summed with two matmuls.
+        """
+        if grad_mean is not None:  # d loss / d k, m x B x N
+            g = grad_mean.transpose(0, 1)[..., None] * self.alpha[:, None, :]
+        else:
+            g = torch.zeros_like(k)
+        if v is not None and grad_var is not None:
+            s = grad_var.transpose(0, 1) * self.var_scale[:, None] * positive
+            g = g.addcmul_(s[..., None], torch.bmm(v, self._chol_inv), value=-2.0)
+        c = g.mul_(k)
+        dzs = torch.baddbmm(zs * -c.sum(-1, keepdim=True), c, self.x_scaled)  # m x B x D
+        return (dzs * self._weight3).sum(0)
+
+
+class _Rollout(torch.autograd.Function):
+    """A whole mean rollout with its gradient by hand-written backpropagation in time.
+
+    Why by hand: the planner's objectives are rollouts of 10-61 steps, and at a
+    few hundred training points a step costs what its op count costs. Recording
+    each step for autograd (a node, saved tensors, the engine's bookkeeping) is
+    a large share of that; here the forward runs without any graph and the
+    backward walks the steps once: ``d/d f_t = dz_t[f] + delta * d/d f_{t+1}``,
+    ``d/d u_t = dz_t[u]``, with ``dz_t`` from ``ExactPredictor._backward``.
+    Measured in ``benchmarks/runtime.py`` (planner inner loop).
+    """
+
+    @staticmethod
+    def forward(ctx, f0: Tensor, actions: Tensor, pred: ExactPredictor,
+                delta: Tensor | None, variance: bool):
+        f, states, variances, saved = f0, [f0], [], []
+        for t in range(actions.shape[1]):
+            z = torch.cat([f, actions[:, t]], dim=-1)
+            mean, var, zs, k, v, positive = pred._forward(z, variance)
+            nxt = mean.transpose(0, 1)
+            if delta is not None:
+                nxt = nxt + f * delta
+            states.append(nxt)
+            if variance:
+                variances.append(var.transpose(0, 1) * pred.var_scale)
+            saved.append((zs, k, v, positive))
+            f = nxt
+        ctx.pred, ctx.delta, ctx.variance, ctx.steps = pred, delta, variance, saved
+        ctx.d_f = f0.shape[-1]
+        out_var = torch.stack(variances, dim=1) if variance else None
+        return torch.stack(states, dim=1), out_var
+
+    @staticmethod
+    def backward(ctx, grad_states: Tensor | None, grad_var: Tensor | None):
+        pred, delta, d_f = ctx.pred, ctx.delta, ctx.d_f
+        steps = ctx.steps
+        if grad_states is None:
+            grad_states = torch.zeros(steps[0][0].shape[1], len(steps) + 1, d_f,
+                                      dtype=steps[0][0].dtype)
+        carry = grad_states[:, -1]
+        grad_actions = []
+        for t in range(len(steps) - 1, -1, -1):
+            zs, k, v, positive = steps[t]
+            gv = grad_var[:, t] if (ctx.variance and grad_var is not None) else None
+            dz = pred._backward(zs, k, v, positive, carry, gv)
+            grad_actions.append(dz[:, d_f:])
+            carry = grad_states[:, t] + dz[:, :d_f] + (carry * delta if delta is not None else 0)
+        return carry, torch.stack(grad_actions[::-1], dim=1), None, None, None
 
 
 class _PredictStep(torch.autograd.Function):
-    """One exact-GP prediction with its gradient in closed form (eqs. 5, 6).
+    """One exact-GP prediction (eqs. 5, 6) with its gradient in closed form.
 
-    Why by hand: a shooting planner chains tens of these steps per objective
-    evaluation, and at a few hundred training points each step costs what its
-    op count costs, not what its FLOPs cost. Autograd records ~35 small ops per
-    step and replays as many backwards; this backward is five:
-    ``d mu / d k = alpha``, ``d sigma^2 / d k = -2 L^-T L^-1 k``, and
-    ``d k_n / d z = k_n (x_n - z) / l^2``, summed with two matmuls. Measured on a
-    41-step cart-pole rollout, 8 restarts, N = 205: see benchmarks/results/runtime.md.
+    Why by hand: at a few hundred training points a prediction costs what its op
+    count costs, not its FLOPs. Autograd records ~35 small ops per prediction
+    and replays as many backwards; ``ExactPredictor._backward`` is five.
     """
 
     @staticmethod
@@ -129,17 +239,9 @@ class _PredictStep(torch.autograd.Function):
 
     @staticmethod
     def backward(ctx, grad_mean: Tensor | None, grad_var: Tensor | None):
-        pred = ctx.pred
         zs, k, v, positive = ctx.saved_tensors
-        g = torch.zeros_like(k)  # d loss / d k, m x B x N
-        if grad_mean is not None:
-            g = g + grad_mean.transpose(0, 1)[..., None] * pred.alpha[:, None, :]
-        if ctx.variance and grad_var is not None:
-            s = grad_var.transpose(0, 1) * pred.var_scale[:, None] * positive
-            g = g - 2 * s[..., None] * (v @ pred.chol_inv_t.transpose(-1, -2))
-        c = g * k
-        dzs = c @ pred.x_scaled - c.sum(-1, keepdim=True) * zs  # m x B x D
-        return (dzs * pred.weight[:, None, :]).sum(0), None, None
+        gv = grad_var if ctx.variance else None
+        return ctx.pred._backward(zs, k, v, positive, grad_mean, gv), None, None
 
 
 _cholesky_ex = torch.linalg.cholesky_ex  # one name to patch when testing the fallbacks
