@@ -74,6 +74,11 @@ def _mll(z: Tensor, y: Tensor, lengthscale: Tensor, outputscale: Tensor, noise: 
     return torch.where(info == 0, mll, torch.full_like(mll, float("nan"))), kse, chol, alpha
 
 
+#: rows of a batch evaluated together by ``mll_and_grad``: about four `N x N`
+#: float64 buffers per row are alive at once, kept under this many bytes
+CHUNK_BYTES = 512 * 2**20
+
+
 @torch.no_grad()
 def mll_and_grad(z: Tensor, y: Tensor, log_params: Tensor) -> tuple[Tensor, Tensor]:
     """Eq. 3 and its gradient in ``log_params = [log l_1..l_D, log sf2, log sn2]``.
@@ -82,7 +87,9 @@ def mll_and_grad(z: Tensor, y: Tensor, log_params: Tensor) -> tuple[Tensor, Tens
     ``W = alpha alpha' - K^-1``: ``dK/d log sf2 = K_se``, ``dK/d log sn2 = sn2 I``,
     ``dK/d log l_d = K_se * (z_d - z_d')^2 / l_d^2``; the last is summed with two
     matmuls. Autograd through the Cholesky factor gives the same numbers at 2-5x
-    the cost (55 ms against 16 ms for 15 problems at N = 205, measured here).
+    the cost; the `N x N` work is done in place, since at a few hundred points
+    and more these elementwise passes, not the Cholesky factor, bound the time.
+    Rows are processed in chunks of at most ``CHUNK_BYTES``.
 
     Args:
         z: inputs `N x D`; y: targets `b x N`; log_params: `b x (D+2)`.
@@ -90,21 +97,41 @@ def mll_and_grad(z: Tensor, y: Tensor, log_params: Tensor) -> tuple[Tensor, Tens
     Returns:
         ``(mll, grad)``: `b` and `b x (D+2)`; NaN rows where K has no Cholesky factor.
     """
+    n = z.shape[-2]
+    rows = max(1, CHUNK_BYTES // (4 * 8 * n * n))
+    if len(y) > rows:
+        parts = [mll_and_grad(z, y[i:i + rows], log_params[i:i + rows])
+                 for i in range(0, len(y), rows)]
+        return torch.cat([p[0] for p in parts]), torch.cat([p[1] for p in parts])
     d = z.shape[-1]
     e = log_params.exp()
     ls, sf2, sn2 = e[:, :d], e[:, d], e[:, d + 1]
-    mll, kse, chol, alpha = _mll(z, y, ls, sf2, sn2)
-    ok = torch.isfinite(mll)
-    if not bool(ok.all()):  # a failed factor is partial: invert a harmless stand-in
-        chol = torch.where(ok[:, None, None], chol, torch.eye(chol.shape[-1], dtype=chol.dtype))
-    w = alpha[:, :, None] * alpha[:, None, :] - torch.cholesky_inverse(chol)
-    a = w * kse  # b x N x N, symmetric
     zs = z / ls[:, None, :]
     zs = zs - zs.mean(dim=-2, keepdim=True)
-    g_ls = (zs**2 * a.sum(-1)[:, :, None]).sum(-2) - (zs * (a @ zs)).sum(-2)
+    sq = (zs**2).sum(-1)
+    k = torch.baddbmm(sq[:, :, None] + sq[:, None, :], zs, zs.transpose(-1, -2), alpha=-2.0)
+    k.clamp_min_(0.0).diagonal(dim1=-2, dim2=-1).zero_()
+    k.mul_(-0.5).exp_().mul_(sf2[:, None, None])  # K_se, as se_kernel computes it
+    k.diagonal(dim1=-2, dim2=-1).add_(sn2[:, None])  # K = K_se + sn2 I
+    chol, info = torch.linalg.cholesky_ex(k)
+    ok = info == 0
+    if not bool(ok.all()):  # a failed factor is partial: invert a harmless stand-in
+        chol[~ok] = torch.eye(n, dtype=chol.dtype)
+    alpha = torch.cholesky_solve(y[..., None], chol)  # b x N x 1
+    mll = (-0.5 * (y * alpha[..., 0]).sum(-1) - chol.diagonal(dim1=-2, dim2=-1).log().sum(-1)
+           - 0.5 * n * math.log(2 * math.pi))
+    w = torch.cholesky_inverse(chol)
+    del chol
+    w = torch.baddbmm(w, alpha, alpha.transpose(-1, -2), beta=-1.0)  # alpha alpha' - K^-1
+    w_diag = w.diagonal(dim1=-2, dim2=-1).clone()
+    a = w.mul_(k)  # W * K: W * K_se off the diagonal
+    a.diagonal(dim1=-2, dim2=-1).sub_(w_diag * sn2[:, None])  # now W * K_se everywhere
+    del k
+    g_ls = (zs**2 * a.sum(-1)[:, :, None]).sum(-2) - (zs * torch.bmm(a, zs)).sum(-2)
     g_sf = 0.5 * a.sum((-1, -2))
-    g_sn = 0.5 * sn2 * w.diagonal(dim1=-2, dim2=-1).sum(-1)
+    g_sn = 0.5 * sn2 * w_diag.sum(-1)
     grad = torch.cat([g_ls, g_sf[:, None], g_sn[:, None]], dim=-1)
+    mll = torch.where(ok, mll, torch.full_like(mll, float("nan")))
     return mll, torch.where(ok[:, None], grad, torch.nan)
 
 

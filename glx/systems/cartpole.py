@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -62,20 +63,22 @@ class CartPole(System):
                          box_high=box_high, grid_dims=grid_dims, grid_bins=grid_bins,
                          invariant_features=invariant_features)
 
-    def derivatives(self, x: Tensor, u: Tensor) -> Tensor:
-        """Time derivative of the state, `B x 4` (u: `B x 1`)."""
+    def derivatives(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Time derivative of the states `B x 4` under forces `B` (numpy)."""
         m1, m2, l, b, g = self.m1, self.m2, self.l, self.b, self.g
-        yd, th, thd = x[..., 1], x[..., 2], x[..., 3]
-        f = u[..., 0]
-        s, c = torch.sin(th), torch.cos(th)
-        ydd = (2 * m2 * l * thd**2 * s + 3 * m2 * g * s * c + 4 * f - 4 * b * yd) / (
+        yd, th, thd = x[:, 1], x[:, 2], x[:, 3]
+        s, c = np.sin(th), np.cos(th)
+        ydd = (2 * m2 * l * thd**2 * s + 3 * m2 * g * s * c + 4 * u - 4 * b * yd) / (
             4 * (m1 + m2) - 3 * m2 * c**2)
         thdd = (-3 * m2 * l * thd**2 * s * c - 6 * (m1 + m2) * g * s
-                - 6 * (f - b * yd) * c) / (4 * l * (m1 + m2) - 3 * m2 * l * c**2)
-        return torch.stack([yd, ydd, thd, thdd], dim=-1)
+                - 6 * (u - b * yd) * c) / (4 * l * (m1 + m2) - 3 * m2 * l * c**2)
+        return np.stack([yd, ydd, thd, thdd], axis=-1)
 
     def step(self, x: Tensor, u: Tensor) -> Tensor:
-        u = self.clip(u)
+        # numpy, not torch: the rollouts step one state at a time, 40 RK4 stages per
+        # step, where torch's per-op overhead made execution ~4x slower
+        x = x.detach().numpy().astype(np.float64, copy=True)
+        u = self.clip(u).detach().numpy()[:, 0]
         h = self.dt / self.substeps
         for _ in range(self.substeps):
             k1 = self.derivatives(x, u)
@@ -83,7 +86,7 @@ class CartPole(System):
             k3 = self.derivatives(x + 0.5 * h * k2, u)
             k4 = self.derivatives(x + h * k3, u)
             x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        return x
+        return torch.from_numpy(x)
 
     def energy(self, x: Tensor) -> Tensor:
         """Total mechanical energy (kinetic + potential), `B`."""
