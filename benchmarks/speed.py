@@ -4,7 +4,8 @@
 
 1. Shooting through the GP: the fast exact predictor vs GPyTorch's posterior, for a
    41-step mean rollout with gradients (what the planner evaluates per L-BFGS-B step).
-2. Hyperparameter fit with 1 vs 2 torch intra-op threads (the default is 1).
+2. Hyperparameter fit with 1 vs 2 torch intra-op threads (the default is 1), and
+   glx's batched per-output fit vs botorch's ``fit_gpytorch_mll``.
 3. MuJoCo one-step map: raw ``mujoco`` bindings vs dm_control's ``Physics``.
 
 Medians (and the ratio of medians) of ``--repeats`` runs, all in one process.
@@ -51,17 +52,24 @@ def fitted_cartpole_gp(n: int) -> tuple[CartPole, ExactGPModel]:
 def bench_predictor(repeats: int) -> list[str]:
     torch.set_num_threads(1)
     sys, model = fitted_cartpole_gp(205)
-    gp = model._gp
+    tf, tu, tf_next = model._data
+    ys = (model._targets(tf, tf_next) / model.y_scale).T.contiguous()
+    gp = model._gpytorch_model(model._inputs(tf, tu), ys,
+                               (model.lengthscale, model.outputscale, model.noise))
     gp.eval()
     f0 = sys.features(sys.x0).expand(8, -1)
     acts = torch.zeros(8, 41, 1, dtype=torch.float64, requires_grad=True)
 
-    def fast():
+    def fast():  # one prediction at a time, as any DynamicsModel can
         f, total = f0, 0.0
         for t in range(41):
             f, var = model.predict(f, acts[:, t])
             total = total + var.log().sum()
         total.backward()
+
+    def fused():  # the exact GP's whole-rollout op (what the planner uses)
+        _, var = model.mean_rollout(f0, acts)
+        var.log().sum().backward()
 
     def reference():
         f, total = f0, 0.0
@@ -75,8 +83,10 @@ def bench_predictor(repeats: int) -> list[str]:
         total.backward()
 
     t_fast, t_ref = median_time(fast, repeats), median_time(reference, repeats)
+    t_fused = median_time(fused, repeats)
     return ["## 41-step mean rollout with gradients, 8 restarts, N = 205 (cart-pole GP)",
-            f"- fast exact predictor: {t_fast * 1e3:.1f} ms",
+            f"- fused rollout (ExactGPModel.mean_rollout): {t_fused * 1e3:.1f} ms",
+            f"- fast exact predictor, step by step: {t_fast * 1e3:.1f} ms",
             f"- GPyTorch posterior (fast_pred_var off): {t_ref * 1e3:.1f} ms",
             f"- ratio: {t_ref / t_fast:.1f}x"]
 
@@ -86,15 +96,17 @@ def bench_threads(repeats: int) -> list[str]:
     gen = torch.Generator().manual_seed(0)
     actions = sys.sample_actions(244, gen)
     f = sys.features(sys.rollout(actions))
-    out = ["## Hyperparameter fit, reacher2, N = 244 (4 rollouts), 100 L-BFGS-B iterations"]
+    out = ["## Hyperparameter fit, reacher2, N = 244 (4 rollouts)"]
     times = {}
-    for threads in (1, 2):
+    for fitter, threads in (("botorch", 1), ("batched", 1), ("batched", 2)):
         torch.set_num_threads(threads)
-        model = ExactGPModel(**model_kwargs(sys), fit_maxiter=100)
-        times[threads] = median_time(lambda m=model: m.fit(f[:-1], actions, f[1:]),
-                                     max(3, repeats // 2))
-        out.append(f"- {threads} thread(s): {times[threads]:.2f} s")
-    out.append(f"- ratio 2/1: {times[2] / times[1]:.2f}")
+        model = ExactGPModel(**model_kwargs(sys), fitter=fitter)
+        times[fitter, threads] = median_time(lambda m=model: m.fit(f[:-1], actions, f[1:]),
+                                             max(3, repeats // 2))
+        out.append(f"- {fitter}, {threads} thread(s): {times[fitter, threads]:.2f} s")
+    out.append(f"- botorch / batched (1 thread): "
+               f"{times['botorch', 1] / times['batched', 1]:.1f}x; batched 2 / 1 threads: "
+               f"{times['batched', 2] / times['batched', 1]:.2f}")
     torch.set_num_threads(1)
     return out
 

@@ -29,10 +29,8 @@ def _make(cfg: DictConfig, key: str, **kwargs: Any) -> Any:
     """``instantiate(cfg[key])``; a component's refusal becomes a one-line ``UsageError``."""
     try:
         return instantiate(cfg[key], **kwargs)
-    except MissingMandatoryValue as err:
-        raise UsageError(f"{err.full_key} has no value: set {err.full_key}=...") from None
-    except InstantiationException as err:
-        cause = err.__cause__
+    except (MissingMandatoryValue, InstantiationException) as err:
+        cause = err.__cause__ if isinstance(err, InstantiationException) else err
         if isinstance(cause, MissingMandatoryValue):
             raise UsageError(f"{cause.full_key} has no value: set {cause.full_key}=...") from None
         if isinstance(cause, ValueError | FileNotFoundError):

@@ -1,0 +1,145 @@
+"""Did the speed work cost accuracy? Cart-pole runs before/after, and fits on the same data.
+
+    git worktree add /tmp/glx-before d37577a      # glx before the speed work
+    python benchmarks/speed_quality.py --before /tmp/glx-before [--seeds 200 201 202 203 204]
+
+1. Runs every method of Table 2 on the cart-pole over ``--seeds`` with the code of
+   ``--before`` and with this checkout (two jobs at a time: accuracy, not time, is
+   measured), and compares the final one-step and long-term RMSE per dimension
+   (mean ± std over seeds, and the per-seed paired difference).
+2. On each "before" run's own ``data.npz`` (205 transitions), fits the GP with
+   botorch's ``fit_gpytorch_mll`` (glx's fit before, ``model.fitter=botorch``) and
+   with glx's batched per-output fit, and compares eq. 3 and the one-step RMSE.
+
+Run dirs under ``--out`` are reused, so an interrupted comparison continues.
+Writes ``benchmarks/results/speed_quality.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+METHODS = ("sepa", "info", "glob", "iglob")
+os.environ.setdefault("MUJOCO_GL", "disable")
+
+
+def _records(run_dir: Path) -> list[dict]:
+    path = run_dir / "metrics.jsonl"
+    return ([json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+            if path.exists() else [])
+
+
+def _run(repo: Path, run_dir: Path, method: str, seed: int) -> Path:
+    if len(_records(run_dir)) >= 4:
+        return run_dir
+    env = {**os.environ, "PYTHONPATH": str(repo), "MUJOCO_GL": "disable"}
+    cmd = [sys.executable, "-m", "glx", f"method={method}", f"seed={seed}", "progress=false",
+           f"hydra.run.dir={run_dir}"]
+    proc = subprocess.run(cmd, cwd=repo, env=env, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{cmd} in {repo} failed:\n{proc.stderr[-2000:]}")
+    print(f"{repo.name}: {method} seed {seed} done", flush=True)
+    return run_dir
+
+
+def _mean_std(values: list[float]) -> str:
+    sd = statistics.stdev(values) if len(values) > 1 else 0.0
+    return f"{statistics.fmean(values):.3g} ± {sd:.2g}"
+
+
+def run_comparison(before: Path, out: Path, seeds: list[int]) -> list[str]:
+    jobs = [(repo, out / tag / f"{m}_seed{s}", m, s) for tag, repo in
+            (("before", before), ("after", ROOT)) for m in METHODS for s in seeds]
+    with ThreadPoolExecutor(2) as pool:
+        list(pool.map(lambda j: _run(*j), jobs))
+    lines = []
+    for family in ("onestep_rmse", "longterm_rmse"):
+        dims = list(_records(out / "after" / f"sepa_seed{seeds[0]}")[-1][family])
+        lines += [f"### final {family.replace('_', ' ')} (iteration 4, 205 samples), "
+                  f"mean ± std over {len(seeds)} seeds", "",
+                  "| method | code | " + " | ".join(dims) + " |",
+                  "|---|---|" + "---|" * len(dims)]
+        for m in METHODS:
+            finals = {tag: [_records(out / tag / f"{m}_seed{s}")[-1][family] for s in seeds]
+                      for tag in ("before", "after")}
+            for tag in ("before", "after"):
+                cells = [_mean_std([f[d] for f in finals[tag]]) for d in dims]
+                lines.append(f"| {m} | {tag} | " + " | ".join(cells) + " |")
+            diffs = [_mean_std([a[d] - b[d] for a, b in zip(finals["after"], finals["before"],
+                                                             strict=True)]) for d in dims]
+            lines.append(f"| {m} | after − before (paired) | " + " | ".join(diffs) + " |")
+        lines.append("")
+    times = {tag: [sum(sum(r["time"].values()) for r in _records(out / tag / f"{m}_seed{s}"))
+                   for m in METHODS for s in seeds] for tag in ("before", "after")}
+    lines.append(f"In-loop time per run (two jobs at a time, so only the ratio means much): "
+                 f"before {statistics.median(times['before']):.1f} s, after "
+                 f"{statistics.median(times['after']):.1f} s (medians).")
+    return lines
+
+
+def fit_comparison(out: Path, seeds: list[int]) -> list[str]:
+    import time
+
+    import torch
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from conftest import compose_cfg
+
+    from glx.build import build
+    from glx.data import Transitions
+
+    torch.set_num_threads(1)
+    lines = ["| data (before run) | botorch eq. 3 | batched eq. 3 | relative gain | "
+             "botorch s | batched s | one-step RMSE botorch (mean over dims) | batched |",
+             "|---|---|---|---|---|---|---|---|"]
+    worse = 0
+    for m in METHODS:
+        for s in seeds:
+            data = Transitions.load(out / "before" / f"{m}_seed{s}" / "data.npz")
+            row = {}
+            for fitter in ("botorch", "batched"):
+                system, model, _, ev = build(compose_cfg([f"model.fitter={fitter}"],
+                                                         shrink=False))
+                t = time.perf_counter()
+                report = model.fit(system.features(data.x), data.u,
+                                   system.features(data.x_next))
+                row[fitter] = (report["mll"], time.perf_counter() - t,
+                               statistics.fmean(ev.onestep(model)[0].values()))
+            (mb, tb, rb), (mg, tg, rg) = row["botorch"], row["batched"]
+            gain = (mg - mb) / abs(mb)
+            worse += gain < -1e-4
+            lines.append(f"| {m} seed {s} | {mb:.2f} | {mg:.2f} | {gain:+.2e} | {tb:.2f} | "
+                         f"{tg:.2f} | {rb:.4g} | {rg:.4g} |")
+    lines += ["", f"Fits whose eq. 3 is below botorch's by more than 1e-4 relative: {worse}."]
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--before", type=Path, required=True,
+                        help="a checkout of glx before the speed work")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[200, 201, 202, 203, 204])
+    parser.add_argument("--out", type=Path, default=ROOT / "outputs/benchmarks/speed_quality")
+    parser.add_argument("--results", type=Path,
+                        default=ROOT / "benchmarks/results/speed_quality.md")
+    args = parser.parse_args()
+    lines = ["# Accuracy before and after the speed work (cart-pole)", "",
+             f"`python benchmarks/speed_quality.py --before {args.before} --seeds "
+             f"{' '.join(map(str, args.seeds))}`", "", "## Whole runs", "",
+             *run_comparison(args.before.resolve(), args.out, args.seeds), "",
+             "## The same data, two fits", "", *fit_comparison(args.out, args.seeds)]
+    args.results.parent.mkdir(parents=True, exist_ok=True)
+    args.results.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
