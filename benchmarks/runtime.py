@@ -46,6 +46,19 @@ TABLE_2 = {
 INFO_4_ONLY = {"reacher2", "reacher3"}  # the paper's Info figure covers 4 iterations
 N_ITER = {"cartpole": 4, "reacher2": 6, "reacher3": 7}
 METHODS = ("sepa", "info", "glob", "iglob")
+BEFORE = [
+    "Before the speed work (glx at commit d37577a, measured on this machine on "
+    "2026-12-13, one run at a time, median of 2 seeds): cart-pole Sepa 27.3 s, Glob "
+    "20.6 s, iGlob 23.0 s, Info 26.6 s in-loop; Reacher-v2 iGlob 107 s and Info 142 s "
+    "(all 6 iterations), 3-link iGlob 107 s and Info 136 s; a fit took 2-5 s at N = 205 "
+    "(`fit_gpytorch_mll`, all outputs one problem) and 27.5 s at N = 427 on Reacher-v2.",
+]
+BEYOND = [
+    "Beyond that size: an exact GP's fit costs O(N^3) per evaluation and its memory "
+    "O(N^2) per output and start. Lower `model.fit_starts` (each start is one more "
+    "problem in the batch), set `model.fit_maxiter` lower (warm starts converge in a few "
+    "dozen iterations), or thin the data; the planner's cost grows only with N^2 per step.",
+]
 
 
 def _records(run_dir: Path) -> list[dict]:
@@ -225,7 +238,7 @@ def main() -> None:
     parser.add_argument("--systems", nargs="+", default=list(TABLE_2))
     parser.add_argument("--out", type=Path, default=ROOT / "outputs/benchmarks/runtime")
     parser.add_argument("--results", type=Path,
-                        default=ROOT / "benchmarks/results/runtime_cells.md")
+                        default=ROOT / "benchmarks/results/runtime.md")
     parser.add_argument("--skip-runs", action="store_true")
     parser.add_argument("--skip-scale", action="store_true")
     parser.add_argument("--scale-n", type=int, nargs="+",
@@ -239,13 +252,20 @@ def main() -> None:
             for method in METHODS:
                 for seed in args.seeds:
                     run_cell(args.out, system, method, seed)
-    lines = [f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/runtime.py "
+    lines = ["# Running time against the paper's Table 2", "",
+             f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/runtime.py "
              f"--seeds {' '.join(map(str, args.seeds))}` (one run at a time; medians over "
-             "seeds; in-loop = sum of the `time` phases in `metrics.jsonl`).", "",
-             *cell_rows(args.out, args.seeds, args.systems), "",
-             "## Planner inner loop", "", *inner_loop()]
+             "seeds; in-loop = sum of the `time` phases in `metrics.jsonl`; Info on the "
+             "reachers is compared over its first 4 iterations, as the paper's figure).",
+             "", *cell_rows(args.out, args.seeds, args.systems), "",
+             *BEFORE, "", "## Planner inner loop", "", *inner_loop()]
     if not args.skip_scale:
-        lines += ["", "## Scaling with N (3-link reacher)", "", *scaling(args.scale_n)]
+        lines += ["", "## Scaling with N (3-link reacher)", "", *scaling(args.scale_n),
+                  "", *BEYOND]
+    quality = ROOT / "benchmarks/results/speed_quality.md"
+    if quality.exists():  # written by benchmarks/speed_quality.py
+        lines += ["", "## Accuracy before and after the speed work", "",
+                  *quality.read_text().splitlines()[1:]]
     args.results.parent.mkdir(parents=True, exist_ok=True)
     args.results.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 import hydra
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 os.environ.setdefault("MUJOCO_GL", "disable")
 
@@ -24,6 +24,12 @@ def main(cfg: DictConfig) -> None:
 
     hydra_cfg = HydraConfig.get()
     out = Path(hydra_cfg.runtime.output_dir)
+    if OmegaConf.select(cfg, "system.task", default=None) == "list":  # system=dmc
+        from glx.systems.dmc import supported_tasks
+
+        rundir.remove_unused(out)
+        print("\n".join(supported_tasks()))
+        return
     try:
         run(cfg, out)
     except UsageError as err:

@@ -19,4 +19,4 @@ DTYPE = torch.float64
 
 def as_tensor(values: Sequence[float] | Tensor | np.ndarray) -> Tensor:
     """A ``DTYPE`` copy of ``values`` (lists from configs, arrays, tensors)."""
-    return torch.as_tensor(np.asarray(values, dtype=np.float64)).clone()
+    return torch.as_tensor(np.array(values, dtype=np.float64))

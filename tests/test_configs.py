@@ -27,6 +27,8 @@ def test_every_option_composes_and_builds(group, option, tmp_path):
     if option == "mjcf":
         from test_mujoco import write_pendulum
         overrides.append(f"system.xml_path={write_pendulum(tmp_path)}")
+    if option == "dmc":
+        overrides.append("system.task=pendulum/swingup")
     cfg = compose_cfg(overrides, shrink=False)
     system, model, method, evaluator = build(cfg)
     assert method.rollout_length == cfg.rollout_length

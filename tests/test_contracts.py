@@ -23,6 +23,8 @@ def _system_overrides(name: str, tmp_path) -> list[str]:
     if name == "mjcf":  # needs a model file: the test pendulum
         from test_mujoco import write_pendulum
         overrides.append(f"system.xml_path={write_pendulum(tmp_path)}")
+    if name == "dmc":  # needs a suite task
+        overrides.append("system.task=cartpole/swingup")
     return overrides
 
 

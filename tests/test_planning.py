@@ -134,6 +134,8 @@ def test_objective_values_match_hand_written_loops():
         cost += float(((x - target) ** 2 * qf).sum())
         got_cost = reach_cost(model, f0, acts, target, q, r, qf)[b]
         got_entropy = trajectory_entropy(model, f0, acts)[b]
-        # batched vs single-row matmuls round differently (~1e-12)
+        # batched vs single-row matmuls round differently: ~1e-12 in the states, but
+        # ln var near the noise floor (var ~ 1e-6, from sf2 - |L^-1 k|^2) turns that
+        # into ~1e-9 relative in the entropy sum
         assert float(got_cost) == pytest.approx(cost, rel=1e-9)
-        assert float(got_entropy) == pytest.approx(entropy, rel=1e-9)
+        assert float(got_entropy) == pytest.approx(entropy, rel=1e-8)

@@ -2,7 +2,9 @@
 
 from glx.systems.base import System
 from glx.systems.cartpole import CartPole
-from glx.systems.mjcf import MjcfSystem
+from glx.systems.dmc import DmcSystem
+from glx.systems.mjcf import MjcfSystem, MujocoSim, MujocoSystem
 from glx.systems.reacher import Reacher2
 
-__all__ = ["CartPole", "MjcfSystem", "Reacher2", "System"]
+__all__ = ["CartPole", "DmcSystem", "MjcfSystem", "MujocoSim", "MujocoSystem", "Reacher2",
+           "System"]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from abc import abstractmethod
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import mujoco
@@ -20,6 +20,22 @@ _DIVERGED = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarnin
                               mujoco.mjtWarning.mjWARN_BADQACC)]
 
 
+def _per_joint(limit: float | Mapping[str, float], joints: Sequence[str]) -> list[float]:
+    """A velocity limit per joint from a scalar or a ``{joint: limit}`` mapping."""
+    if isinstance(limit, Mapping):
+        missing = [j for j in joints if j not in limit]
+        unknown = [k for k in limit if k not in joints]
+        if missing or unknown:
+            raise ValueError(f"system.velocity_limit must give every joint {list(joints)}; "
+                             f"missing {missing}, unknown {unknown}")
+        values = [float(limit[j]) for j in joints]
+    else:
+        values = [float(limit)] * len(joints)
+    if any(v <= 0 for v in values):
+        raise ValueError(f"system.velocity_limit must be > 0, got {limit}")
+    return values
+
+
 def resolve_xml(xml_path: str | Path) -> Path:
     """A path to an MJCF file, or the name of one of glx's assets (``reacher3``)."""
     path = Path(xml_path).expanduser()
@@ -31,6 +47,28 @@ def resolve_xml(xml_path: str | Path) -> Path:
     bundled = sorted(p.stem for p in ASSETS.glob("*.xml"))
     raise FileNotFoundError(f"system.xml_path={xml_path!r} is neither an MJCF file nor one "
                             f"of glx's assets {bundled}")
+
+
+def unsupported_reason(m: mujoco.MjModel) -> str | None:
+    """Why glx cannot explore model ``m``, or ``None`` if it can.
+
+    glx's state is joint positions and velocities, so every joint must be a hinge or
+    a slide; it explores with bounded actuators, so there must be at least one, each
+    with a ``ctrlrange`` and without internal state.
+    """
+    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}"
+             for j in range(m.njnt)]
+    bad = [n for n, t in zip(names, m.jnt_type, strict=True) if int(t) not in (_HINGE, _SLIDE)]
+    if bad or m.nq != m.njnt or m.nv != m.njnt:
+        return f"glx needs hinge and slide joints only; joints {bad} are free or ball joints"
+    if m.nu == 0:
+        return "the model has no actuators to explore with"
+    if m.na > 0:
+        return ("actuators with internal state (dyntype filter/integrator, na > 0) are not "
+                "supported: glx's state holds joint positions and velocities only")
+    if not bool(np.all(m.actuator_ctrllimited)):
+        return "every actuator needs a ctrlrange (ctrllimited) to bound the actions"
+    return None
 
 
 class MujocoSim:
@@ -53,22 +91,12 @@ class MujocoSim:
     def __init__(self, model: mujoco.MjModel, frame_skip: int = 1, source: str = "model"):
         if int(frame_skip) < 1:
             raise ValueError(f"system.frame_skip must be >= 1, got {frame_skip}")
+        reason = unsupported_reason(model)
+        if reason is not None:
+            raise ValueError(f"{source}: {reason}")
         m = model
         names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}"
                  for j in range(m.njnt)]
-        bad = [n for n, t in zip(names, m.jnt_type, strict=True) if int(t) not in (_HINGE, _SLIDE)]
-        if bad or m.nq != m.njnt or m.nv != m.njnt:
-            raise ValueError(f"{source}: glx needs hinge and slide joints only; "
-                             f"joints {bad} are free or ball joints")
-        if m.nu == 0:
-            raise ValueError(f"{source}: the model has no actuators to explore with")
-        if m.na > 0:
-            raise ValueError(f"{source}: actuators with internal state (dyntype "
-                             "filter/integrator, na > 0) are not supported: glx's state "
-                             "holds joint positions and velocities only")
-        if not bool(np.all(m.actuator_ctrllimited)):
-            raise ValueError(f"{source}: every actuator needs a ctrlrange "
-                             "(ctrllimited) to bound the actions")
         self.model, self.data = m, mujoco.MjData(m)
         self.frame_skip, self.source = int(frame_skip), source
         self.joint_names = tuple(names)
@@ -151,15 +179,17 @@ class MjcfSystem(MujocoSystem):
     """Any MJCF model with hinge/slide joints and bounded motors as a glx system.
 
     State ``[cos(hinges), sin(hinges), slide positions, joint velocities]`` (joints in
-    model order); the GP state is the state. Box coordinates ``[qpos, qvel]``: hinge
-    angles in ``[-pi, pi]``, slide positions in their ``range`` (or
-    ``+-slide_limit`` if unlimited), velocities in ``+-velocity_limit``, unless
-    ``box_low``/``box_high`` are given. Action bounds come from the actuators'
-    ``ctrlrange``; ``dt`` is the timestep times ``frame_skip``. ``x0`` is the model's
-    ``qpos0`` at rest unless ``x0_qpos`` is given.
+    model order); the GP state is the state. Box coordinates ``[qpos, qvel]``: a
+    limited joint in its ``range`` (a hinge's clipped to ``[-pi, pi]``), an unlimited
+    hinge in ``[-pi, pi]``, an unlimited slide in ``+-slide_limit``, velocities in
+    ``+-velocity_limit``, unless ``box_low``/``box_high`` are given. Action bounds
+    come from the actuators' ``ctrlrange``; ``dt`` is the timestep times
+    ``frame_skip``. ``x0`` is the model's ``qpos0`` at rest unless ``x0_qpos`` is given.
 
     Args:
         xml_path: an MJCF file, or the name of a bundled asset.
+        velocity_limit: the box's joint-velocity half-width, one number or a
+            ``{joint: limit}`` mapping naming every joint.
         grid_dims, grid_bins: the exploration grid (default: every box coordinate,
             ``grid_bins`` cells each).
     """
@@ -170,7 +200,7 @@ class MjcfSystem(MujocoSystem):
         xml_path: str,
         frame_skip: int = 1,
         x0_qpos: Sequence[float] | None = None,
-        velocity_limit: float = 10.0,
+        velocity_limit: float | Mapping[str, float] = 10.0,
         slide_limit: float = 1.0,
         box_low: Sequence[float] | None = None,
         box_high: Sequence[float] | None = None,
@@ -178,8 +208,23 @@ class MjcfSystem(MujocoSystem):
         grid_bins: int | Sequence[int] = 10,
         invariant_features: Sequence[str] = (),
     ) -> None:
-        self.sim = sim = MujocoSim.from_xml(xml_path, frame_skip)
         self.xml_path = resolve_xml(xml_path)
+        sim = MujocoSim.from_xml(xml_path, frame_skip)
+        qpos0 = np.asarray(sim.model.qpos0 if x0_qpos is None else x0_qpos, dtype=np.float64)
+        self._setup(sim, qpos0=qpos0, qvel0=np.zeros(sim.model.nv),
+                    u_min=sim.ctrl_range[:, 0], u_max=sim.ctrl_range[:, 1],
+                    velocity_limit=velocity_limit, slide_limit=slide_limit, box_low=box_low,
+                    box_high=box_high, grid_dims=grid_dims, grid_bins=grid_bins,
+                    invariant_features=invariant_features)
+
+    def _setup(self, sim: MujocoSim, *, qpos0: np.ndarray, qvel0: np.ndarray,
+               u_min: np.ndarray, u_max: np.ndarray,
+               velocity_limit: float | Mapping[str, float], slide_limit: float,
+               box_low: Sequence[float] | None, box_high: Sequence[float] | None,
+               grid_dims: Sequence[str] | None, grid_bins: int | Sequence[int],
+               invariant_features: Sequence[str]) -> None:
+        """Names, box, grid and x0 of the model in ``sim``; then ``System.__init__``."""
+        self.sim = sim
         m, hinge, names = sim.model, sim.hinge, sim.joint_names
         self.state_names = (tuple(f"cos_{n}" for n, h in zip(names, hinge, strict=True) if h)
                             + tuple(f"sin_{n}" for n, h in zip(names, hinge, strict=True) if h)
@@ -188,22 +233,29 @@ class MjcfSystem(MujocoSystem):
         self.feature_names = self.state_names
         self.box_names = tuple(names) + tuple(f"{n}_dot" for n in names)
         if box_low is None or box_high is None:
-            pos_low = [-math.pi if h else (m.jnt_range[j, 0] if m.jnt_limited[j] else
-                                           -slide_limit) for j, h in enumerate(hinge)]
-            pos_high = [math.pi if h else (m.jnt_range[j, 1] if m.jnt_limited[j] else
-                                           slide_limit) for j, h in enumerate(hinge)]
-            box_low = [*pos_low, *([-velocity_limit] * m.nv)]
-            box_high = [*pos_high, *([velocity_limit] * m.nv)]
+            vel = _per_joint(velocity_limit, names)
+            pos_low, pos_high = [], []
+            for j, h in enumerate(hinge):
+                if m.jnt_limited[j]:  # a limited hinge or slide: its range
+                    lo, hi = (float(v) for v in m.jnt_range[j])
+                    if h:
+                        lo, hi = max(lo, -math.pi), min(hi, math.pi)
+                else:
+                    lo, hi = (-math.pi, math.pi) if h else (-slide_limit, slide_limit)
+                pos_low.append(lo)
+                pos_high.append(hi)
+            box_low = [*pos_low, *(-v for v in vel)]
+            box_high = [*pos_high, *vel]
         grid_dims = tuple(grid_dims) if grid_dims is not None else self.box_names
         if isinstance(grid_bins, int):
             grid_bins = [grid_bins] * len(grid_dims)
-        qpos0 = np.asarray(m.qpos0 if x0_qpos is None else x0_qpos, dtype=np.float64)
+        qpos0, qvel0 = np.asarray(qpos0, dtype=np.float64), np.asarray(qvel0, dtype=np.float64)
         if qpos0.shape != (m.nq,):
             raise ValueError(f"system.x0_qpos needs {m.nq} entries, got {list(qpos0)}")
-        x0 = self.encode(qpos0[None], np.zeros((1, m.nv)))[0]
-        super().__init__(u_min=sim.ctrl_range[:, 0], u_max=sim.ctrl_range[:, 1], dt=sim.dt,
-                         x0=x0, box_low=box_low, box_high=box_high, grid_dims=grid_dims,
-                         grid_bins=grid_bins, invariant_features=invariant_features)
+        x0 = self.encode(qpos0[None], qvel0[None])[0]
+        super().__init__(u_min=u_min, u_max=u_max, dt=sim.dt, x0=x0, box_low=box_low,
+                         box_high=box_high, grid_dims=grid_dims, grid_bins=grid_bins,
+                         invariant_features=invariant_features)
 
     def encode(self, qpos: np.ndarray, qvel: np.ndarray) -> Tensor:
         hinge = self.sim.hinge

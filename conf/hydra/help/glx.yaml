@@ -23,8 +23,9 @@ template: |-
 
   == Most used overrides ==
     method=sepa|info|glob|iglob|random     exploration method (default iglob)
-    system=cartpole|reacher2|reacher3|mjcf  true system (default cartpole)
+    system=cartpole|reacher2|reacher3|mjcf|dmc  true system (default cartpole)
     system.xml_path=/path/to/model.xml     with system=mjcf: your MuJoCo model
+    system.task=cartpole/swingup           with system=dmc: a dm_control suite task (list: all)
     seed=3                                 D_init, restarts and torch's seed
     n_iter=4 rollout_length=41             iterations; actions per iteration
     horizons.iglob.M=31 horizons.iglob.T=10  Table 1's horizons for a method

@@ -1,0 +1,29 @@
+# @package _global_
+# A dm_control suite task by name (hinge and slide joints only):
+#   python -m glx system=dmc system.task=cartpole/swingup method=iglob
+#   python -m glx system=dmc system.task=list      # the tasks glx can run
+# The task's own physics, control timestep, action bounds and initial state
+# (initialize_episode under system.seed). Set the box, grid and horizons to your task.
+system:
+  _target_: glx.systems.DmcSystem
+  task: ???
+  seed: 0                # the task's random seed for x0
+  velocity_limit: 10.0   # box for joint velocities (one number or {joint: limit})
+  slide_limit: 1.0       # box for unlimited slide joints
+  box_low: null          # or a list over [qpos, qvel]
+  box_high: null
+  grid_dims: null        # default: every box coordinate
+  grid_bins: 10
+
+n_iter: 5
+rollout_length: 41
+
+evaluation:   # paper §IV.B; the rest as in config.yaml
+  n_onestep: 1000
+  n_trajectories: 4
+
+horizons:
+  sepa: {M: 40}
+  info: {T: 41}
+  glob: {M: 30, T: 10}
+  iglob: {M: 31, T: 10}

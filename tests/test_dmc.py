@@ -1,0 +1,92 @@
+"""dm_control suite tasks as systems: the suite's own physics, one step at a time."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from glx.errors import UsageError
+from glx.systems import DmcSystem
+from glx.systems.dmc import load_task
+
+TASKS = ["pendulum/swingup", "acrobot/swingup", "cartpole/swingup", "reacher/easy",
+         "point_mass/easy", "finger/spin"]
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_step_matches_the_suites_own_physics(task):
+    system = DmcSystem(task=task)
+    env = load_task(task, seed=0)
+    physics = env.physics
+    n_sub = int(round(env.control_timestep() / physics.model.opt.timestep))
+    assert system.dt == pytest.approx(env.control_timestep())
+    spec = env.action_spec()
+    assert system.u_min.tolist() == list(np.broadcast_to(spec.minimum, spec.shape))
+    # x0 is the state the task's initialize_episode set under the seed
+    expected = system.encode(np.array(physics.data.qpos)[None], np.array(physics.data.qvel)[None])
+    torch.testing.assert_close(system.x0, expected[0], rtol=0, atol=1e-12)
+    gen = torch.Generator().manual_seed(0)
+    x = system.sample_states(3, gen)
+    u = system.sample_actions(3, gen)
+    ours = system.step(x, u)
+    qpos, qvel = system.decode(x)
+    for b in range(3):
+        with physics.reset_context():
+            physics.data.qpos[:] = qpos[b]
+            physics.data.qvel[:] = qvel[b]
+        physics.set_control(u[b].numpy())
+        physics.step(n_sub)
+        ref = system.encode(np.array(physics.data.qpos)[None], np.array(physics.data.qvel)[None])
+        torch.testing.assert_close(ours[b], ref[0], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_iglob_runs_one_iteration_on_the_task(task, small_cfg, tmp_path):
+    from glx.logging import flatten
+    from glx.run import run
+    records = run(small_cfg("system=dmc", f"system.task={task}", "method=iglob", "n_iter=1"),
+                  output_dir=tmp_path)
+    assert len(records) == 1
+    assert all(math.isfinite(v) for v in flatten(records[0]).values())
+
+
+def test_unsupported_and_unknown_tasks_are_refused_by_name():
+    with pytest.raises(UsageError, match="humanoid/stand: glx needs hinge and slide joints"):
+        DmcSystem(task="humanoid/stand")
+    with pytest.raises(UsageError, match="'cartpole/nope' is not a dm_control suite task"):
+        DmcSystem(task="cartpole/nope")
+
+
+def test_limited_joints_use_their_range_in_the_box():
+    finger = DmcSystem(task="finger/spin")
+    m = finger.sim.model
+    for j, name in enumerate(finger.sim.joint_names):
+        i = finger.box_names.index(name)
+        if m.jnt_limited[j]:
+            assert float(finger.box_low[i]) == pytest.approx(max(m.jnt_range[j, 0], -math.pi))
+            assert float(finger.box_high[i]) == pytest.approx(min(m.jnt_range[j, 1], math.pi))
+        else:
+            assert float(finger.box_high[i]) == pytest.approx(math.pi)
+    limits = {n: 3.0 + k for k, n in enumerate(finger.sim.joint_names)}
+    per_joint = DmcSystem(task="finger/spin", velocity_limit=limits)
+    for name, v in limits.items():
+        assert float(per_joint.box_high[per_joint.box_names.index(f"{name}_dot")]) == v
+    with pytest.raises(ValueError, match="must give every joint"):
+        DmcSystem(task="finger/spin", velocity_limit={"hinge": 3.0})
+
+
+def test_task_list_prints_the_tasks_that_work(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "glx", "system=dmc", "system.task=list",
+                           f"hydra.run.dir={tmp_path / 'run'}"], capture_output=True,
+                          text=True, cwd=tmp_path, timeout=300,
+                          env={**os.environ, "MUJOCO_GL": "disable"})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    tasks = proc.stdout.split()
+    assert set(TASKS) <= set(tasks) and "humanoid/stand" not in tasks
+    assert not (tmp_path / "run").exists()
