@@ -268,10 +268,13 @@ class ExactGPModel(DynamicsModel):
         starts = [pack(initial)] + ([pack(previous)] if previous is not None else [])
         bounds = torch.tensor([self.lengthscale_bounds] * d + [self.outputscale_bounds,
                                                               self.noise_bounds], dtype=DTYPE)
-        # random starts, log-uniform in the inner part of the bounds; seeded by the
-        # data size, so that a fit is a function of its data and the previous fit
+        # random starts, log-uniform in the inner part of the bounds (wide enough for
+        # the long-length-scale, large-signal optima a start at 1 can miss: on 20
+        # cart-pole data sets of 205 points, a range up to 10 left one fit 3.5e-4
+        # below botorch's eq. 3); seeded by the data size, so that a fit is a function
+        # of its data and the previous fit
         gen = torch.Generator().manual_seed(int(len(z)))
-        inner = torch.tensor([[0.1, 10.0]] * (d + 1) + [[1e-6, 1e-2]], dtype=DTYPE)
+        inner = torch.tensor([[0.1, 30.0]] * d + [[0.1, 300.0], [1e-6, 1e-2]], dtype=DTYPE)
         lo = torch.maximum(inner[:, 0], bounds[:, 0]).log()
         hi = torch.minimum(inner[:, 1], bounds[:, 1]).log()
         while len(starts) < self.fit_starts:
