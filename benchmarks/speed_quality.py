@@ -77,11 +77,6 @@ def run_comparison(before: Path, out: Path, seeds: list[int]) -> list[str]:
                                                              strict=True)]) for d in dims]
             lines.append(f"| {m} | after − before (paired) | " + " | ".join(diffs) + " |")
         lines.append("")
-    times = {tag: [sum(sum(r["time"].values()) for r in _records(out / tag / f"{m}_seed{s}"))
-                   for m in METHODS for s in seeds] for tag in ("before", "after")}
-    lines.append(f"In-loop time per run (two jobs at a time, so only the ratio means much): "
-                 f"before {statistics.median(times['before']):.1f} s, after "
-                 f"{statistics.median(times['after']):.1f} s (medians).")
     return lines
 
 

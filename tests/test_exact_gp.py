@@ -227,3 +227,26 @@ def test_hand_written_backward_matches_autograd(variance):
     torch.testing.assert_close(g_ours, g_ref, rtol=1e-9, atol=1e-9)
     m1, v1 = pred(z, variance)
     assert torch.equal(m1, mean.T.detach()) and (v1 is None) == (not variance)
+
+
+@pytest.mark.parametrize("kw", [{}, {"target": "delta"}, {"drop_invariant": True}])
+def test_fused_rollout_matches_step_by_step_autograd(kw):
+    """ExactGPModel.mean_rollout (one op, backprop in time by hand) against the base
+    class's step-by-step rollout through predict, values and gradients."""
+    from glx.models.base import DynamicsModel
+    sys, f, u, f_next = _data(60)
+    model = _model(sys, noise_bounds=(1e-4, 0.1), **kw)
+    model.fit(f, u, f_next)
+    gen = torch.Generator().manual_seed(6)
+    f0 = sys.features(sys.sample_states(3, gen))
+    acts = sys.sample_actions(3 * 7, gen).reshape(3, 7, 1)
+    w_s, w_v = torch.randn(3, 8, 5, generator=gen, dtype=D), torch.randn(3, 7, 5, generator=gen,
+                                                                          dtype=D)
+    grads = []
+    for rollout in (model.mean_rollout, lambda a, b: DynamicsModel.mean_rollout(model, a, b)):
+        x0, a = f0.clone().requires_grad_(True), acts.clone().requires_grad_(True)
+        states, var = rollout(x0, a)
+        grads.append((states, var, *torch.autograd.grad((states * w_s).sum() + (var * w_v).sum(),
+                                                       (x0, a))))
+    for ours, ref in zip(*grads, strict=True):
+        torch.testing.assert_close(ours, ref, rtol=1e-9, atol=1e-9)
