@@ -60,18 +60,13 @@ def log_marginal_likelihood(z: Tensor, y: Tensor, lengthscale: Tensor, outputsca
     Returns:
         `b`.
     """
-    return _mll(z, y, lengthscale, outputscale, noise)[0]
-
-
-def _mll(z: Tensor, y: Tensor, lengthscale: Tensor, outputscale: Tensor, noise: Tensor):
     n = z.shape[-2]
-    kse = se_kernel(z, lengthscale, outputscale)
-    k = kse + noise[:, None, None] * torch.eye(n, dtype=z.dtype)
+    k = se_kernel(z, lengthscale, outputscale) + noise[:, None, None] * torch.eye(n, dtype=z.dtype)
     chol, info = torch.linalg.cholesky_ex(k)
     alpha = torch.cholesky_solve(y[..., None], chol)[..., 0]
     mll = (-0.5 * (y * alpha).sum(-1) - chol.diagonal(dim1=-2, dim2=-1).log().sum(-1)
            - 0.5 * n * math.log(2 * math.pi))
-    return torch.where(info == 0, mll, torch.full_like(mll, float("nan"))), kse, chol, alpha
+    return torch.where(info == 0, mll, torch.full_like(mll, float("nan")))
 
 
 #: rows of a batch evaluated together by ``mll_and_grad``: about four `N x N`
