@@ -176,3 +176,57 @@ def test_mjcf_rejects_bad_models(tmp_path):
                         .replace('gear="1"/>', 'gear="1"/>'.replace("/>", "/>")))
     with pytest.raises(ValueError, match="internal state"):
         MjcfSystem(xml_path=str(filtered))
+
+
+# gym's reacher.xml arm, written from its published values (the target and the arena
+# left out, which do not touch the arm: no contacts), with the paper's ctrlrange
+GYM_REACHER_ARM = """
+<mujoco model="reacher">
+  <compiler angle="radian" inertiafromgeom="true"/>
+  <default>
+    <joint armature="1" damping="1" limited="true"/>
+    <geom contype="0" friction="1 0.1 0.1" rgba="0.7 0.7 0 1"/>
+  </default>
+  <option gravity="0 0 -9.81" integrator="RK4" timestep="0.01"/>
+  <worldbody>
+    <body name="body0" pos="0 0 .01">
+      <geom fromto="0 0 0 0.1 0 0" name="link0" size=".01" type="capsule"/>
+      <joint axis="0 0 1" limited="false" name="joint0" pos="0 0 0" type="hinge"/>
+      <body name="body1" pos="0.1 0 0">
+        <joint axis="0 0 1" limited="true" name="joint1" pos="0 0 0" range="-3.0 3.0"
+               type="hinge"/>
+        <geom fromto="0 0 0 0.1 0 0" name="link1" size=".01" type="capsule"/>
+        <body name="fingertip" pos="0.11 0 0">
+          <geom contype="0" name="fingertip" pos="0 0 0" size=".01" type="sphere"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <motor ctrllimited="true" ctrlrange="-0.2 0.2" gear="200.0" joint="joint0"/>
+    <motor ctrllimited="true" ctrlrange="-0.2 0.2" gear="200.0" joint="joint1"/>
+  </actuator>
+</mujoco>
+"""
+
+
+def test_reacher2_one_step_map_is_gyms_arm():
+    """glx's Reacher-v2 steps exactly as gym's arm (one MuJoCo step per action)."""
+    sys_ = Reacher2()
+    gym = mujoco.MjModel.from_xml_string(GYM_REACHER_ARM)
+    d = mujoco.MjData(gym)
+    tip = mujoco.mj_name2id(gym, mujoco.mjtObj.mjOBJ_BODY, "fingertip")
+    assert sys_.sim.model.body_mass[-1] == pytest.approx(gym.body_mass[tip], rel=1e-12)
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        qpos = np.array([rng.uniform(-3, 3), rng.choice([-1, 1]) * rng.uniform(0.3, 2.8)])
+        qvel, u = rng.uniform(-20, 20, 2), rng.uniform(-0.3, 0.3, 2)
+        mujoco.mj_resetData(gym, d)
+        d.qpos[:], d.qvel[:], d.ctrl[:] = qpos, qvel, np.clip(u, -0.2, 0.2)
+        mujoco.mj_step(gym, d)
+        mujoco.mj_forward(gym, d)  # kinematics at the new state
+        jacp = np.zeros((3, 2))
+        mujoco.mj_jacBodyCom(gym, d, jacp, None, tip)  # the sphere's centre is the body's
+        expected = np.concatenate([np.cos(d.qpos), np.sin(d.qpos), jacp[:2] @ d.qvel])
+        ours = sys_.step(sys_.encode(qpos[None], qvel[None]), torch.from_numpy(u)[None])[0]
+        np.testing.assert_allclose(ours.numpy(), expected, rtol=0, atol=1e-9)
