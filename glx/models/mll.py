@@ -18,12 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-from botorch.optim.batched_lbfgs_b import fmin_l_bfgs_b_batched
 from torch import Tensor
 
+from glx.optim import minimize_batched
 from glx.types import DTYPE
-
-_NONFINITE = 1e30  # what L-BFGS-B sees where K is not positive definite
 
 
 def se_kernel(z: Tensor, lengthscale: Tensor, outputscale: Tensor) -> Tensor:
@@ -173,22 +171,17 @@ def maximise_mll(z: Tensor, y: Tensor, starts: Tensor, bounds: Tensor, *,
     theta0 = starts.to(DTYPE).log().clamp(log_bounds[:, 0], log_bounds[:, 1]).reshape(m * s, p)
     y_rows = y.repeat_interleave(s, dim=0)  # row r is output r // s
 
-    def func(x: np.ndarray, batch_indices=None) -> tuple[np.ndarray, np.ndarray]:
-        idx = torch.as_tensor(batch_indices if batch_indices is not None else range(len(x)))
-        mll, grad = mll_and_grad(z, y_rows[idx], torch.from_numpy(np.ascontiguousarray(x)))
-        f, g = (-mll / n).numpy().copy(), (-grad / n).numpy().copy()
-        bad = ~(np.isfinite(f) & np.isfinite(g).all(-1))
-        f[bad], g[bad] = _NONFINITE, 0.0
-        return f, g
+    def func(x: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        mll, grad = mll_and_grad(z, y_rows[torch.from_numpy(rows)], torch.from_numpy(x))
+        return (-mll / n).numpy().copy(), (-grad / n).numpy().copy()
 
-    xs, fs, results = fmin_l_bfgs_b_batched(
-        func, theta0.numpy(), bounds=[tuple(b) for b in log_bounds.tolist()], maxiter=maxiter,
-        factr=None, ftol=ftol, pgtol=gtol, maxcor=maxcor, pass_batch_indices=True)
-    loss = torch.as_tensor(np.asarray(fs, dtype=np.float64)).reshape(m, s)
-    loss = torch.where(loss < _NONFINITE / 2, loss, torch.full_like(loss, float("inf")))
+    xs, fs, results = minimize_batched(func, theta0.numpy(),
+                                       [tuple(b) for b in log_bounds.tolist()],
+                                       maxiter=maxiter, ftol=ftol, gtol=gtol, maxcor=maxcor)
+    loss = fs.reshape(m, s)
     best = loss.argmin(dim=1)
     rows = torch.arange(m) * s + best
-    theta = torch.from_numpy(xs)[rows].exp()
+    theta = xs[rows].exp()
     return FitResult(
         lengthscale=theta[:, :d], outputscale=theta[:, d], noise=theta[:, d + 1],
         mll=-loss[torch.arange(m), best] * n,

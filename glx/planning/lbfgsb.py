@@ -7,15 +7,14 @@ import time
 
 import numpy as np
 import torch
-from botorch.optim.batched_lbfgs_b import fmin_l_bfgs_b_batched
 from torch import Tensor
 
 from glx.errors import PlanningError
+from glx.optim import minimize_batched
 from glx.planning.base import Objective, Planner, PlanResult
 from glx.types import DTYPE
 
 log = logging.getLogger(__name__)
-_NONFINITE = 1e30  # what L-BFGS-B sees where the objective is NaN or infinite
 
 
 class LbfgsbPlanner(Planner):
@@ -54,21 +53,12 @@ class LbfgsbPlanner(Planner):
             k = min(len(initial), self.restarts)
             x0[:k] = torch.maximum(torch.minimum(initial[:k], upper), lower)
 
-        def func(x: np.ndarray, batch_indices=None) -> tuple[np.ndarray, np.ndarray]:
-            f, g = _value_and_grad(objective, torch.from_numpy(np.ascontiguousarray(x)))
-            bad = ~(np.isfinite(f) & np.isfinite(g).all(-1))
-            # a restart at a non-finite point sees a flat plateau far above any real
-            # value: its line search backs off, and it stops there if it starts there
-            f[bad], g[bad] = _NONFINITE, 0.0
-            return f, g
+        def func(x: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return _value_and_grad(objective, torch.from_numpy(x))
 
         bounds = list(zip(lower.tolist(), upper.tolist(), strict=True))
-        xs, fs, results = fmin_l_bfgs_b_batched(
-            func, x0.numpy(), bounds=bounds, maxiter=self.maxiter, factr=None,
-            ftol=self.ftol, pgtol=self.gtol, maxcor=self.maxcor, pass_batch_indices=True)
-        xs, fs = torch.from_numpy(xs), torch.from_numpy(np.asarray(fs, dtype=np.float64))
-        fs = torch.where(torch.isfinite(fs) & (fs < _NONFINITE / 2), fs,
-                         torch.full_like(fs, float("inf")))
+        xs, fs, results = minimize_batched(func, x0.numpy(), bounds, maxiter=self.maxiter,
+                                           ftol=self.ftol, gtol=self.gtol, maxcor=self.maxcor)
         if not bool(torch.isfinite(fs).any()):
             raise PlanningError(f"none of the {self.restarts} restarts reached a finite "
                                 "objective value")
