@@ -42,6 +42,7 @@ class GlxConfig:
     """A run: the four component groups, Table 1's horizons and the loop settings."""
 
     system: Any = MISSING
+    system_name: str = MISSING  # set by each conf/system/ file; names it in logs and reports
     model: Any = MISSING
     method: Any = MISSING
     planner: Any = MISSING
@@ -74,3 +75,5 @@ def register() -> None:
     """Register the schema as ``glx_schema`` and glx's resolvers (used by ``conf/``)."""
     ConfigStore.instance().store(name="glx_schema", node=GlxConfig)
     OmegaConf.register_new_resolver("glx_hydra_subdir", hydra_subdir, replace=True)
+    OmegaConf.register_new_resolver("glx_stem", lambda path: Path(str(path)).stem,
+                                    replace=True)

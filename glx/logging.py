@@ -11,9 +11,12 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from omegaconf import DictConfig, OmegaConf
 from torch.utils.tensorboard import SummaryWriter
+from torch.utils.tensorboard.summary import hparams as hparams_summaries
 
 PHASES = ("fit", "plan", "execute", "evaluate")
+HPARAM_METRICS = ("onestep_rmse", "longterm_rmse", "exploration_ratio")
 log = logging.getLogger("glx.run")
 
 
@@ -46,20 +49,59 @@ def flatten(record: dict[str, Any], prefix: str = "") -> dict[str, float]:
     return out
 
 
+def config_hparams(cfg: DictConfig) -> dict[str, str | float | bool]:
+    """A run's settings as TensorBoard HParams: every scalar of the resolved config.
+
+    Covers the system (by ``system_name`` and its options), model, method (its
+    horizons included; its ``planner`` copy is left out, being ``planner.*``),
+    planner, seed and loop lengths; lists and ``None`` become strings. Under Hydra,
+    ``overrides`` holds the launch's command-line overrides.
+    """
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    tree = {k: resolved[k] for k in ("system_name", "seed", "n_iter", "rollout_length",
+                                     "system", "model", "method", "planner")}
+    tree["method"].pop("planner", None)
+    out: dict[str, str | float | bool] = {}
+
+    def walk(node: Any, prefix: str) -> None:
+        if isinstance(node, dict):
+            for k, v in node.items():
+                walk(v, f"{prefix}{k}." if isinstance(v, dict) else f"{prefix}{k}")
+        elif isinstance(node, bool | int | float | str):
+            out[prefix] = node
+        else:
+            out[prefix] = json.dumps(node)
+
+    walk(tree, "")
+    try:
+        from hydra.core.hydra_config import HydraConfig
+        out["overrides"] = " ".join(HydraConfig.get().overrides.task)
+    except ValueError:  # not launched by Hydra (tests, the Python API)
+        pass
+    return out
+
+
 class RunLogger:
     """Writes one record per iteration to ``metrics.jsonl`` and ``tb/``.
 
     ``metrics.jsonl`` is the exact record (TensorBoard stores float32).
 
+    With ``hparams`` (``config_hparams``), TensorBoard's HParams tab lists the run:
+    its settings are written with the first record, and its metrics are the
+    per-dimension ``onestep_rmse``, ``longterm_rmse`` and ``exploration_ratio``
+    scalars, so they show the latest iteration while the run goes on.
+
     Args:
         output_dir: the run dir.
+        hparams: the run's settings for the HParams tab (``None``: none).
         keep_before: ``None`` starts a fresh ``metrics.jsonl``; an iteration number
             keeps the records of earlier iterations (a resumed run) and drops any
             later ones, which an interrupted iteration may have left. The kept
             records are ``self.records``.
     """
 
-    def __init__(self, output_dir: str | Path, keep_before: int | None = None) -> None:
+    def __init__(self, output_dir: str | Path, keep_before: int | None = None,
+                 hparams: dict[str, Any] | None = None) -> None:
         self.dir = Path(output_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
         self.metrics_path = self.dir / "metrics.jsonl"
@@ -71,6 +113,7 @@ class RunLogger:
         else:
             self.metrics_path.unlink(missing_ok=True)
         self.writer = SummaryWriter(log_dir=str(self.dir / "tb"))
+        self._hparams, self._hparams_end = hparams, None
 
     def log(self, record: dict[str, Any]) -> None:
         """Append one iteration's record; print its summary line to the run's log."""
@@ -78,7 +121,13 @@ class RunLogger:
         self.records.append(record)
         with self.metrics_path.open("a") as fh:
             fh.write(json.dumps(record) + "\n")
-        for tag, value in flatten(record).items():
+        scalars = flatten(record)
+        if self._hparams is not None and self._hparams_end is None:
+            metrics = {t: 0.0 for t in scalars if t.split("/")[0] in HPARAM_METRICS}
+            exp, start, self._hparams_end = hparams_summaries(self._hparams, metrics)
+            self.writer.file_writer.add_summary(exp)
+            self.writer.file_writer.add_summary(start)
+        for tag, value in scalars.items():
             if tag != "iteration":
                 self.writer.add_scalar(tag, value, step)
         self.writer.flush()
@@ -89,16 +138,11 @@ class RunLogger:
                      _fmt(record["onestep_rmse"]), _fmt(record["longterm_rmse"]),
                      record["exploration_ratio"], record["entropy_sum"], t["plan"], t["fit"])
 
-    def hparams(self, hparams: dict[str, Any]) -> None:
-        """Run-level hyperparameters with the last record's final metrics, in this run."""
-        if not self.records:
-            return
-        final = {k: self.records[-1][k] for k in ("onestep_rmse", "longterm_rmse",
-                                                   "exploration_ratio")}
-        self.writer.add_hparams({k: v for k, v in hparams.items()
-                                 if isinstance(v, int | float | str | bool)},
-                                {f"final/{k}": v for k, v in flatten(final).items()},
-                                run_name=".")
+    def finish(self) -> None:
+        """Mark the run finished in the HParams tab (its session ends)."""
+        if self._hparams_end is not None:
+            self.writer.file_writer.add_summary(self._hparams_end)
+            self.writer.flush()
 
     def close(self) -> None:
         self.writer.close()

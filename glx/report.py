@@ -24,7 +24,7 @@ FAMILIES = ("onestep_rmse", "onestep_mape", "longterm_rmse", "longterm_mape")
 
 
 def _group_key(cfg) -> str:
-    system = cfg.system._target_.rsplit(".", 1)[-1]
+    system = cfg.get("system_name") or cfg.system._target_.rsplit(".", 1)[-1]
     method = cfg.method._target_.rsplit(".", 1)[-1]
     opts = []
     if cfg.model.get("drop_invariant"):

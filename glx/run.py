@@ -18,7 +18,7 @@ from glx.errors import RunInterrupted, Stop, stop_on_signals
 from glx.evaluation import Evaluator, entropy_sum, planned_entropy_sum, target_info
 from glx.evaluation.diagnostics import fit_record
 from glx.io import atomic_write
-from glx.logging import PHASES, RunLogger, peak_rss_mb, phase_timer
+from glx.logging import PHASES, RunLogger, config_hparams, peak_rss_mb, phase_timer
 from glx.methods.base import Method, propose_or_fall_back
 from glx.models.base import DynamicsModel
 from glx.systems.base import System
@@ -43,7 +43,8 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
     system, model, method, evaluator = build(cfg)
     ckpt = rundir.load_checkpoint(out / rundir.CHECKPOINT) if resuming else None
     out.mkdir(parents=True, exist_ok=True)
-    log.info("run dir: %s", out)
+    log.info("run dir: %s (%s, %s, seed %d)", out, cfg.system_name,
+             cfg.method._target_.rsplit(".", 1)[-1], int(cfg.seed))
     atomic_write(out / rundir.CONFIG, lambda fh: OmegaConf.save(cfg, fh, resolve=True), "w")
     init_seed, method_seed = np.random.SeedSequence(int(cfg.seed)).generate_state(2)
     method_gen = torch.Generator().manual_seed(int(method_seed))
@@ -60,7 +61,8 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
         data.append(states, actions, 0)
         data.save(out / rundir.DATA)
     done = 0 if ckpt is None else int(ckpt["iteration"])
-    logger = RunLogger(out, keep_before=None if ckpt is None else done + 1)
+    logger = RunLogger(out, keep_before=None if ckpt is None else done + 1,
+                       hparams=config_hparams(cfg))
     loop = _Loop(cfg, out, system, model, method, evaluator, data, method_gen, logger)
     try:
         with stop_on_signals():
@@ -108,8 +110,9 @@ class _Loop(NamedTuple):
                              "time": dict(times), "peak_rss_mb": peak_rss_mb()})
             times, extra = {}, {}  # reported by iteration 0
         f0 = system.features(system.x0)
-        for i in tqdm(range(start, int(cfg.n_iter) + 1), desc=type(method).__name__,
-                      unit="iter", initial=start - 1, total=int(cfg.n_iter),
+        desc = f"{type(method).__name__} {cfg.system_name}"
+        for i in tqdm(range(start, int(cfg.n_iter) + 1), desc=desc, unit="iter",
+                      initial=start - 1, total=int(cfg.n_iter),
                       disable=not cfg.progress):
             with phase_timer(times, "plan"):
                 proposal, plan = propose_or_fall_back(method, model, system, self.method_gen)
@@ -136,5 +139,4 @@ class _Loop(NamedTuple):
                 "iteration": i, "data": data.state_dict(), "model": model.saved_state(),
                 "method_generator": self.method_gen.get_state()})
             times, extra = {}, {}
-        self.logger.hparams({"seed": int(cfg.seed), "method": cfg.method._target_,
-                             "system": cfg.system._target_, "n_iter": int(cfg.n_iter)})
+        self.logger.finish()

@@ -136,13 +136,23 @@ def test_reacher2_singular_state_decodes_without_nan():
     np.testing.assert_allclose(sys.encode(qpos, qvel).numpy(), x.numpy(), atol=1e-9)
 
 
-def test_reacher2_evaluation_states_lie_in_the_box():
+def test_reacher2_evaluation_states_cover_the_papers_box():
     sys = Reacher2()
-    x = sys.sample_states(300, torch.Generator().manual_seed(0))
+    x = sys.sample_states(2000, torch.Generator().manual_seed(0))
     q = sys.to_box(x)
-    assert x.shape == (300, 6)
+    assert x.shape == (2000, 6)
     assert bool(((q >= sys.box_low - 1e-9) & (q <= sys.box_high + 1e-9)).all())
-    assert float(q[:, 2:].abs().max()) > 3.0  # the sampler does reach high speeds
+    # uniform in (θ1, θ2, vx, vy): about half of each speed beyond half the box
+    for dim in (2, 3):
+        assert 0.45 < float((q[:, dim].abs() > 7.5).double().mean()) < 0.55
+        assert 0.45 < float((q[:, dim] > 0).double().mean()) < 0.55  # both signs
+    # the joint velocities solve J θ̇ = v exactly and stay below the cap; the
+    # redrawn share (draws near the singular set) is reported
+    qpos, qvel = sys.decode(x)
+    assert np.abs(qvel).max() <= sys.joint_speed_cap * (1 + 1e-9)
+    np.testing.assert_allclose(sys.encode(qpos, qvel).numpy(), x.numpy(), atol=1e-9)
+    assert 0.02 < sys.redrawn_fraction < 0.12
+    assert torch.isfinite(sys.step(x, sys.sample_actions(2000, torch.Generator()))).all()
 
 
 def test_mjcf_loads_a_user_pendulum_and_runs_a_shrunk_loop(tmp_path, small_cfg):

@@ -401,3 +401,52 @@ def test_run_dir_is_logged_at_start_and_end(small_cfg, tmp_path, caplog):
         run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path)
     lines = [r.getMessage() for r in caplog.records if "run dir:" in r.getMessage()]
     assert len(lines) == 2 and all(str(tmp_path) in m for m in lines)
+
+
+def _hparams_sessions(tb_dir):
+    """(settings, metric tags, ended) of the HParams summaries in ``tb_dir``."""
+    from tensorboard.backend.event_processing.event_file_loader import EventFileLoader
+    from tensorboard.plugins.hparams import plugin_data_pb2
+    settings, metrics, ended = {}, [], False
+    for path in sorted(tb_dir.glob("events.out.tfevents.*")):
+        for event in EventFileLoader(str(path)).Load():
+            for value in event.summary.value:
+                if value.metadata.plugin_data.plugin_name != "hparams":
+                    continue
+                data = plugin_data_pb2.HParamsPluginData.FromString(
+                    value.metadata.plugin_data.content)
+                if data.HasField("experiment"):
+                    metrics = [m.name.tag for m in data.experiment.metric_infos]
+                elif data.HasField("session_start_info"):
+                    for k, v in data.session_start_info.hparams.items():
+                        settings[k] = v.WhichOneof("kind") and getattr(v, v.WhichOneof("kind"))
+                elif data.HasField("session_end_info"):
+                    ended = True
+    return settings, metrics, ended
+
+
+def test_hparams_hold_every_setting_from_the_first_iteration(small_cfg, tmp_path):
+    cfg = small_cfg("method=iglob", "n_iter=2", "method.Q_T=7", "planner.restarts=3")
+    records = run(cfg, output_dir=tmp_path)
+    settings, metrics, ended = _hparams_sessions(tmp_path / "tb")
+    assert settings["system_name"] == "cartpole"
+    assert settings["method._target_"] == "glx.methods.IGlob"
+    assert settings["method.Q_T"] == 7.0 and settings["planner.restarts"] == 3.0
+    assert settings["method.M"] == cfg.horizons.iglob.M and "model.fit_starts" in settings
+    assert "method.planner.restarts" not in settings
+    assert "onestep_rmse/thetadot" in metrics and "exploration_ratio" in metrics
+    assert ended and len(records) == 2
+
+
+def test_hparams_are_written_with_the_first_record(tmp_path):
+    from glx.logging import RunLogger
+    logger = RunLogger(tmp_path, hparams={"seed": 3, "system_name": "pendulum"})
+    logger.log({"iteration": 0, "n_samples": 5, "onestep_rmse": {"a": 1.0},
+                "exploration_ratio": 0.1})
+    logger.writer.flush()
+    settings, metrics, ended = _hparams_sessions(tmp_path / "tb")
+    assert settings == {"seed": 3.0, "system_name": "pendulum"}
+    assert set(metrics) == {"onestep_rmse/a", "exploration_ratio"} and not ended
+    logger.finish()
+    logger.close()
+    assert _hparams_sessions(tmp_path / "tb")[2]

@@ -1,5 +1,6 @@
 # @package _global_
 # The paper's cart-pole (§IV.A.1): PILCO's cart-pole with friction on the cart.
+system_name: cartpole   # names the system in logs, TensorBoard and reports
 system:
   _target_: glx.systems.CartPole
   m1: 0.5

@@ -4,6 +4,7 @@
 #   python -m glx system=dmc system.task=list      # the tasks glx can run
 # The task's own physics, control timestep, action bounds and initial state
 # (initialize_episode under system.seed). Set the box, grid and horizons to your task.
+system_name: "dmc:${system.task}"   # names the system in logs, TensorBoard and reports
 system:
   _target_: glx.systems.DmcSystem
   task: ???

@@ -3,6 +3,7 @@
 #   python -m glx system=mjcf system.xml_path=/path/to/model.xml method=iglob
 # State [cos, sin of hinge angles; slide positions; joint velocities]; bounds from
 # ctrlrange; dt = timestep * frame_skip. Set the box, grid and horizons to your model.
+system_name: ${glx_stem:${system.xml_path}}   # the MJCF file's stem
 system:
   _target_: glx.systems.MjcfSystem
   xml_path: ???

@@ -1,5 +1,6 @@
 # @package _global_
 # The 3-link reacher (§IV.A.3): a plain MJCF system on glx's reacher3 asset.
+system_name: reacher3   # names the system in logs, TensorBoard and reports
 system:
   _target_: glx.systems.MjcfSystem
   xml_path: reacher3

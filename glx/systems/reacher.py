@@ -5,6 +5,7 @@ The 3-link reacher (§IV.A.3) needs nothing beyond ``MjcfSystem`` and its asset
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Sequence
 
@@ -17,6 +18,7 @@ from glx.systems.mjcf import MujocoSim, MujocoSystem, resolve_xml
 from glx.types import DTYPE
 
 _PI = math.pi
+log = logging.getLogger(__name__)
 
 
 class Reacher2(MujocoSystem):
@@ -27,22 +29,29 @@ class Reacher2(MujocoSystem):
     is singular where the arm is stretched or folded (``θ2 = 0, ±π``, x0 among
     them), and there the minimum-norm (least-squares) solution is used, so no NaN
     arises but the joint velocity along the singular direction is lost. glx
-    therefore never decodes mid-trajectory (``rollout`` keeps the joint state),
-    and samples one-step evaluation states in joint space: θ uniform in the box,
-    θ̇ uniform in ``±joint_velocity_limit`` (default 40 rad/s, the terminal speed
-    ``gear * ctrl / damping``), rejecting states whose ``(vx, vy)`` leave the box.
+    therefore never decodes mid-trajectory (``rollout`` keeps the joint state).
     Box coordinates ``(θ1, θ2, vx, vy)``.
+
+    One-step evaluation states (``sample_states``) are uniform in the paper's box
+    ``(θ1, θ2, vx, vy)``, with ``θ̇ = J(θ)⁻¹ v``. Near the singular set that
+    ``θ̇`` grows without bound, so a draw whose joint speed would exceed
+    ``joint_speed_cap`` (default 1000 rad/s, 25 times the arm's terminal speed
+    ``gear * ctrl / damping = 40`` rad/s) is redrawn: about 7 % of draws, all
+    within a thin band around ``sin θ2 = 0`` (``redrawn_fraction`` holds the
+    last call's share). The kept states still cover the box: half of them have
+    ``|vx| > 7.5``. Most of the box lies beyond what the arm reaches from rest
+    (its fingertip is no faster than about 13 m/s at 40 rad/s), as in the paper.
 
     Args:
         xml_path: the arm's MJCF (default: glx's ``reacher2`` asset); two hinges.
         fingertip: the site whose velocity is ``(vx, vy)``.
         speed_limit: the box's ``vx, vy`` half-width.
-        joint_velocity_limit: joint-space sampling of one-step states (see above).
+        joint_speed_cap: the largest joint speed of a one-step state (see above).
     """
 
     def __init__(self, *, xml_path: str = "reacher2", frame_skip: int = 1,
                  fingertip: str = "fingertip", speed_limit: float = 15.0,
-                 joint_velocity_limit: float = 40.0,
+                 joint_speed_cap: float = 1000.0,
                  box_low: Sequence[float] | None = None,
                  box_high: Sequence[float] | None = None,
                  grid_dims: Sequence[str] = ("joint0", "joint1", "vx", "vy"),
@@ -57,7 +66,10 @@ class Reacher2(MujocoSystem):
         self.site = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_SITE, fingertip)
         if self.site < 0:
             raise ValueError(f"{sim.source}: no site named {fingertip!r}")
-        self.joint_velocity_limit = float(joint_velocity_limit)
+        if not joint_speed_cap > 0:
+            raise ValueError(f"joint_speed_cap must be > 0, got {joint_speed_cap}")
+        self.joint_speed_cap = float(joint_speed_cap)
+        self.redrawn_fraction = 0.0
         self.state_names = (f"cos_{names[0]}", f"cos_{names[1]}", f"sin_{names[0]}",
                             f"sin_{names[1]}", "vx", "vy")
         self.feature_names = self.state_names
@@ -102,15 +114,25 @@ class Reacher2(MujocoSystem):
         return torch.cat([torch.cos(q[..., :2]), torch.sin(q[..., :2]), q[..., 2:]], dim=-1)
 
     def sample_states(self, n: int, generator: torch.Generator) -> Tensor:
+        """``n`` states uniform in the box, ``θ̇`` solved from ``J(θ) θ̇ = v`` (see class)."""
         lo, hi = self.box_low.numpy(), self.box_high.numpy()
-        kept_q, kept_v, count = [], [], 0
+        kept_q, kept_v, count, drawn = [], [], 0, 0
         while count < n:
             r = torch.rand(2 * n, 4, generator=generator, dtype=DTYPE).numpy()
-            qpos = lo[:2] + (hi[:2] - lo[:2]) * r[:, :2]
-            qvel = self.joint_velocity_limit * (2 * r[:, 2:] - 1)
-            v = np.einsum("bij,bj->bi", self.jacobian(qpos), qvel)
-            ok = np.all((v >= lo[2:]) & (v <= hi[2:]), axis=1)
-            kept_q.append(qpos[ok])
+            q = lo + (hi - lo) * r
+            jac = self.jacobian(q[:, :2])
+            det = jac[:, 0, 0] * jac[:, 1, 1] - jac[:, 0, 1] * jac[:, 1, 0]
+            adj = np.stack([np.stack([jac[:, 1, 1], -jac[:, 0, 1]], -1),
+                            np.stack([-jac[:, 1, 0], jac[:, 0, 0]], -1)], 1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                qvel = np.einsum("bij,bj->bi", adj, q[:, 2:]) / det[:, None]
+            ok = np.isfinite(qvel).all(1) & (np.abs(qvel).max(1, initial=0) <= self.joint_speed_cap)
+            kept_q.append(q[ok, :2])
             kept_v.append(qvel[ok])
             count += int(ok.sum())
+            drawn += len(q)
+        self.redrawn_fraction = 1 - count / drawn
+        log.info("Reacher2: %d states uniform in the box; %.1f%% of draws redrawn "
+                 "(|θ̇| > %g rad/s near the singular set)", n, 100 * self.redrawn_fraction,
+                 self.joint_speed_cap)
         return self.encode(np.concatenate(kept_q)[:n], np.concatenate(kept_v)[:n])
