@@ -259,9 +259,13 @@ def main() -> None:
              "reachers is compared over its first 4 iterations, as the paper's figure).",
              "", *cell_rows(args.out, args.seeds, args.systems), "",
              *BEFORE, "", "## Planner inner loop", "", *inner_loop()]
+    scale_title = "## Scaling with N (3-link reacher)"
     if not args.skip_scale:
-        lines += ["", "## Scaling with N (3-link reacher)", "", *scaling(args.scale_n),
-                  "", *BEYOND]
+        lines += ["", scale_title, "", *scaling(args.scale_n), "", *BEYOND]
+    elif args.results.exists() and scale_title in args.results.read_text():
+        # --skip-scale keeps the scaling table of the last full run
+        kept = args.results.read_text().split(scale_title, 1)[1].split("\n## ", 1)[0]
+        lines += ["", scale_title + kept.rstrip("\n")]
     quality = ROOT / "benchmarks/results/speed_quality.md"
     if quality.exists():  # written by benchmarks/speed_quality.py
         lines += ["", "## Accuracy before and after the speed work", "",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import shlex
 import sys
@@ -34,7 +35,10 @@ def main(cfg: DictConfig) -> None:
         run(cfg, out)
     except UsageError as err:
         if hydra_cfg.mode == RunMode.MULTIRUN:
-            raise  # Hydra reports the failed job after the others have run
+            # the job's log names the error (glx.report lists it); Hydra reports
+            # the failed job after the others have run
+            logging.getLogger("glx").error("glx: error: %s", err)
+            raise
         rundir.remove_unused(out)  # a refused run leaves no run dir behind
         print(f"glx: error: {err}", file=sys.stderr)
         sys.exit(2)

@@ -17,6 +17,8 @@ from torch.utils.tensorboard.summary import hparams as hparams_summaries
 
 PHASES = ("fit", "plan", "execute", "evaluate")
 HPARAM_METRICS = ("onestep_rmse", "longterm_rmse", "exploration_ratio")
+# the record's keys that measure the machine, not the run (they differ between reruns)
+MACHINE_KEYS = ("time", "wall_s", "peak_rss_mb")
 log = logging.getLogger("glx.run")
 
 

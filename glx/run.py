@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import time
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -34,13 +35,19 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
     (default: the Hydra run dir). ``resume=true|auto`` continues a checkpoint.
     SIGINT/SIGTERM end it after saving what it collected (``RunInterrupted``).
     """
+    start_time = time.perf_counter()
     out = Path(output_dir) if output_dir is not None else rundir.hydra_output_dir()
-    resuming = rundir.check_resume(out, cfg)
+    rundir.resume_mode(cfg.resume)  # a bad value is refused before the build
     torch.manual_seed(int(cfg.seed))
     np.random.seed(int(cfg.seed) % 2**32)
     if cfg.get("torch_threads"):
         torch.set_num_threads(int(cfg.torch_threads))
     system, model, method, evaluator = build(cfg)
+    # what the system worked out itself (estimated velocity limits) joins the config,
+    # so config.yaml records it and a resumed launch compares equal
+    for key, value in system.resolved_settings().items():
+        cfg.system[key] = value
+    resuming = rundir.check_resume(out, cfg)
     ckpt = rundir.load_checkpoint(out / rundir.CHECKPOINT) if resuming else None
     out.mkdir(parents=True, exist_ok=True)
     log.info("run dir: %s (%s, %s, seed %d)", out, cfg.system_name,
@@ -63,7 +70,9 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
     done = 0 if ckpt is None else int(ckpt["iteration"])
     logger = RunLogger(out, keep_before=None if ckpt is None else done + 1,
                        hparams=config_hparams(cfg))
-    loop = _Loop(cfg, out, system, model, method, evaluator, data, method_gen, logger)
+    # wall_s: seconds since run() began, added to what an earlier launch had spent
+    clock = _Clock(start_time, logger.records[-1].get("wall_s", 0.0) if logger.records else 0.0)
+    loop = _Loop(cfg, out, system, model, method, evaluator, data, method_gen, logger, clock)
     try:
         with stop_on_signals():
             loop.iterate(start=done + 1, fresh=ckpt is None)
@@ -76,6 +85,14 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
     return logger.records
 
 
+class _Clock(NamedTuple):
+    start: float
+    before: float
+
+    def __call__(self) -> float:
+        return self.before + time.perf_counter() - self.start
+
+
 class _Loop(NamedTuple):
     cfg: DictConfig
     out: Path
@@ -86,6 +103,7 @@ class _Loop(NamedTuple):
     data: Transitions
     method_gen: torch.Generator
     logger: RunLogger
+    clock: _Clock
 
     @property
     def done(self) -> int:
@@ -107,7 +125,8 @@ class _Loop(NamedTuple):
         if fresh and cfg.eval_initial:
             self.logger.log({"iteration": 0, "n_samples": len(data),
                              **self.evaluator(model, data.visited()), **extra,
-                             "time": dict(times), "peak_rss_mb": peak_rss_mb()})
+                             "time": dict(times), "wall_s": self.clock(),
+                             "peak_rss_mb": peak_rss_mb()})
             times, extra = {}, {}  # reported by iteration 0
         f0 = system.features(system.x0)
         desc = f"{type(method).__name__} {cfg.system_name}"
@@ -133,7 +152,7 @@ class _Loop(NamedTuple):
             self.logger.log({"iteration": i, "n_samples": len(data), **metrics,
                              "entropy_sum": entropy, "plan": plan, "execute": execute,
                              "fit": fit, **extra, "time": {k: times.get(k, 0.0) for k in PHASES},
-                             "peak_rss_mb": peak_rss_mb()})
+                             "wall_s": self.clock(), "peak_rss_mb": peak_rss_mb()})
             model.save(self.out / rundir.MODEL)
             rundir.save_checkpoint(self.out / rundir.CHECKPOINT, {
                 "iteration": i, "data": data.state_dict(), "model": model.saved_state(),

@@ -13,7 +13,7 @@ import pytest
 import torch
 
 from glx.build import build
-from glx.logging import read_metrics
+from glx.logging import MACHINE_KEYS, read_metrics
 from glx.run import run
 
 
@@ -82,7 +82,7 @@ def test_same_config_and_seed_give_identical_metrics(small_cfg, tmp_path, method
     def strip(path):
         out = []
         for r in read_metrics(path):
-            r = {k: v for k, v in r.items() if k not in ("time", "peak_rss_mb")}
+            r = {k: v for k, v in r.items() if k not in MACHINE_KEYS}
             r["plan"] = {k: v for k, v in r.get("plan", {}).items() if not k.endswith("/time")}
             out.append(json.dumps(r, sort_keys=True))
         return out

@@ -240,3 +240,98 @@ def test_reacher2_one_step_map_is_gyms_arm():
         expected = np.concatenate([np.cos(d.qpos), np.sin(d.qpos), jacp[:2] @ d.qvel])
         ours = sys_.step(sys_.encode(qpos[None], qvel[None]), torch.from_numpy(u)[None])[0]
         np.testing.assert_allclose(ours.numpy(), expected, rtol=0, atol=1e-9)
+
+
+# ------------------------------------------------ defaults that mean something
+def test_velocity_limits_are_estimated_from_bang_bang_rollouts(tmp_path):
+    xml = write_pendulum(tmp_path)
+    sys = MjcfSystem(xml_path=str(xml))
+    (limit,) = sys.estimated.values()
+    assert float(sys.box_high[sys.box_names.index("hinge_dot")]) == limit
+    assert float(sys.box_low[sys.box_names.index("hinge_dot")]) == -limit
+    # an independent bang-bang rollout (other switching times, hand-stepped MuJoCo)
+    # stays inside the estimate, and its top speed is within the margin of it
+    m = mujoco.MjModel.from_xml_path(str(xml))
+    d = mujoco.MjData(m)
+    rng, top = np.random.default_rng(123), 0.0
+    for _ in range(8):
+        mujoco.mj_resetData(m, d)
+        sign = 1.0
+        for _ in range(200):
+            if rng.random() < 0.1:
+                sign = -sign
+            d.ctrl[:] = sign
+            mujoco.mj_step(m, d)
+            top = max(top, abs(float(d.qvel[0])))
+    assert top < limit < 3 * top
+    # a given limit is used as given
+    assert MjcfSystem(xml_path=str(xml), velocity_limit=2.0).estimated is None
+
+
+def test_the_estimate_is_written_into_config_yaml_and_resumes(small_cfg, tmp_path):
+    from omegaconf import OmegaConf
+    xml = write_pendulum(tmp_path)
+    args = ["system=mjcf", f"system.xml_path={xml}", "method=random"]
+    run(small_cfg(*args, "n_iter=1"), output_dir=tmp_path / "run")
+    saved = OmegaConf.load(tmp_path / "run" / "config.yaml").system.velocity_limit
+    assert dict(saved) == MjcfSystem(xml_path=str(xml)).estimated
+    records = run(small_cfg(*args, "n_iter=2", "resume=true"), output_dir=tmp_path / "run")
+    assert [r["iteration"] for r in records] == [1, 2]
+
+
+def test_a_box_dimension_no_rollout_reaches_is_warned_about(tmp_path, caplog):
+    xml = write_pendulum(tmp_path)
+    with caplog.at_level("WARNING", logger="glx"):
+        sys = MjcfSystem(xml_path=str(xml), velocity_limit=1000.0)
+    assert [u[0] for u in sys.unreached] == ["hinge_dot"]
+    assert "hinge_dot" in caplog.text and "no method may go" in caplog.text
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="glx"):
+        assert MjcfSystem(xml_path=str(xml)).unreached == []
+    assert "no method" not in caplog.text
+
+
+ARM_WITH_TARGET = """
+<mujoco model="arm">
+  <option timestep="0.01"/>
+  <worldbody>
+    <body name="arm" pos="0 0 0">
+      <joint name="shoulder" type="hinge" axis="0 0 1" damping="0.1"/>
+      <geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.02" mass="0.5"/>
+    </body>
+    <body name="target" pos="0.1 0.1 0">
+      <joint name="target_x" type="slide" axis="1 0 0" limited="true" range="-.3 .3"/>
+      <joint name="target_y" type="slide" axis="0 1 0" limited="true" range="-.3 .3"/>
+      <geom type="sphere" size="0.01" contype="0" conaffinity="0" mass="0.01"/>
+    </body>
+  </worldbody>
+  <actuator><motor joint="shoulder" ctrlrange="-1 1" ctrllimited="true"/></actuator>
+</mujoco>
+"""
+
+
+def test_excluded_joints_leave_the_state_and_are_held_at_x0(tmp_path):
+    xml = tmp_path / "arm.xml"
+    xml.write_text(ARM_WITH_TARGET)
+    qpos0 = [0.3, 0.2, -0.1]
+    full = MjcfSystem(xml_path=str(xml), x0_qpos=qpos0, velocity_limit=5.0)
+    arm = MjcfSystem(xml_path=str(xml), x0_qpos=qpos0, velocity_limit=5.0,
+                     exclude_joints=["target_x", "target_y"])
+    assert arm.state_names == ("cos_shoulder", "sin_shoulder", "shoulder_dot")
+    assert arm.box_names == ("shoulder", "shoulder_dot")
+    gen = torch.Generator().manual_seed(0)
+    x, u = arm.sample_states(20, gen), arm.sample_actions(20, gen)
+    # a step from a kept state = a hand step of the full model with the target at x0
+    qpos, qvel = arm.decode(x)
+    assert np.allclose(qpos[:, 1:], [0.2, -0.1]) and np.allclose(qvel[:, 1:], 0.0)
+    for b in range(3):
+        qn, vn, _, _ = _hand_step(xml, qpos[b], qvel[b], u[b].numpy())
+        expected = full.encode(qn[None], vn[None])[0]
+        torch.testing.assert_close(arm.step(x[b:b + 1], u[b:b + 1])[0],
+                                   expected[[0, 1, 4]], rtol=0, atol=1e-12)
+    states = arm.rollout(arm.sample_actions(30, gen))
+    assert states.shape == (31, 3) and torch.isfinite(states).all()
+    with pytest.raises(ValueError, match=r"no joints \['nope'\] in the model"):
+        MjcfSystem(xml_path=str(xml), exclude_joints=["nope"])
+    with pytest.raises(ValueError, match="leaves no joint"):
+        MjcfSystem(xml_path=str(xml), exclude_joints=["shoulder", "target_x", "target_y"])

@@ -17,7 +17,7 @@ import torch
 from conftest import SHRINK, compose_cfg
 
 from glx.errors import UsageError
-from glx.logging import read_metrics
+from glx.logging import MACHINE_KEYS, read_metrics
 from glx.run import run
 
 ENV = {**os.environ, "MUJOCO_GL": "disable"}
@@ -26,7 +26,7 @@ ENV = {**os.environ, "MUJOCO_GL": "disable"}
 def _without_times(records: list[dict]) -> list[dict]:
     out = []
     for r in records:
-        r = {k: v for k, v in r.items() if k not in ("time", "peak_rss_mb")}
+        r = {k: v for k, v in r.items() if k not in MACHINE_KEYS}
         if "plan" in r:
             r["plan"] = {k: v for k, v in r["plan"].items() if not k.endswith("/time")}
         out.append(r)

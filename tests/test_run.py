@@ -18,7 +18,7 @@ from glx.models import DynamicsModel
 from glx.run import run
 
 KEYS = {"iteration", "n_samples", "onestep_rmse", "onestep_mape", "longterm_rmse",
-        "longterm_mape", "exploration_ratio", "entropy_sum", "time", "peak_rss_mb"}
+        "longterm_mape", "exploration_ratio", "entropy_sum", "time", "wall_s", "peak_rss_mb"}
 
 
 def _finite(record) -> bool:
@@ -116,24 +116,6 @@ def test_build_passes_runtime_sizes(small_cfg):
     system, model, method, evaluator = build(small_cfg("model.drop_invariant=true"))
     assert model.ignored_inputs == (0,)
     assert torch.equal(model.input_low[-1:], system.u_min)
-
-
-def test_report_aggregates_runs(small_cfg, tmp_path):
-    from glx.report import main as report_main
-    for method in ("random", "iglob"):
-        for seed in (0, 1):
-            run(small_cfg(f"method={method}", f"seed={seed}", "n_iter=1"),
-                output_dir=tmp_path / f"{method}_{seed}")
-    report_main([str(tmp_path), "--out", str(tmp_path / "report")])
-    summary = json.loads((tmp_path / "report" / "summary.json").read_text())
-    assert set(summary) == {"CartPole/Random", "CartPole/IGlob"}
-    assert summary["CartPole/IGlob"]["runs"] == 2
-    mean, std = summary["CartPole/Random"]["exploration_ratio"]
-    finals = [read_metrics(tmp_path / f"random_{s}" / "metrics.jsonl")[-1]["exploration_ratio"]
-              for s in (0, 1)]
-    assert mean == pytest.approx(sum(finals) / 2) and std >= 0
-    assert (tmp_path / "report" / "onestep_rmse.png").stat().st_size > 0
-    assert "CartPole/IGlob" in (tmp_path / "report" / "summary.md").read_text()
 
 
 def test_target_distance_ignores_dimensions_the_model_ignores(small_cfg, tmp_path):

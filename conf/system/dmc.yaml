@@ -9,7 +9,9 @@ system:
   _target_: glx.systems.DmcSystem
   task: ???
   seed: 0                # the task's random seed for x0
-  velocity_limit: 10.0   # box for joint velocities (one number or {joint: limit})
+  velocity_limit: null   # box for joint velocities: one number, {joint: limit}, or
+                         # null: 1.5 x the speeds bang-bang rollouts from x0 reach
+  exclude_joints: []     # joints left out of the state, held at x0's value (goal markers)
   slide_limit: 1.0       # box for unlimited slide joints
   box_low: null          # or a list over [qpos, qvel]
   box_high: null

@@ -9,7 +9,9 @@ system:
   xml_path: ???
   frame_skip: 1
   x0_qpos: null          # default: the model's qpos0, at rest
-  velocity_limit: 10.0   # box for joint velocities
+  velocity_limit: null   # box for joint velocities: one number, {joint: limit}, or
+                         # null: 1.5 x the speeds bang-bang rollouts from x0 reach
+  exclude_joints: []     # joints left out of the state, held at x0's value (goal markers)
   slide_limit: 1.0       # box for unlimited slide joints
   box_low: null          # or a list over [qpos, qvel]
   box_high: null

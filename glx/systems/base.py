@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
+from typing import Any
 
 import torch
 from torch import Tensor
@@ -51,6 +52,9 @@ class System(ABC):
 
     state_names: tuple[str, ...] = ()
     feature_names: tuple[str, ...] = ()
+    #: the unit of each GP-state dimension ("" for none, e.g. sin θ), for reports;
+    #: empty where unknown
+    feature_units: tuple[str, ...] = ()
     box_names: tuple[str, ...] = ()
 
     def __init__(
@@ -179,6 +183,14 @@ class System(ABC):
         corners = torch.stack([self.box_low, self.box_high])
         f = self.features(self.from_box(torch.cat([q, corners])))
         return f.min(0).values, f.max(0).values
+
+    def resolved_settings(self) -> dict[str, Any]:
+        """Constructor settings the system worked out itself (e.g. estimated limits).
+
+        The run writes them into its ``config.yaml`` under ``system.``, so the
+        file states the system that ran; default: none.
+        """
+        return {}
 
     def sample_states(self, n: int, generator: torch.Generator) -> Tensor:
         """``n`` states drawn uniformly from the evaluation box, `n x d_x`."""

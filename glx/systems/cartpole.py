@@ -32,6 +32,7 @@ class CartPole(System):
 
     state_names = ("y", "ydot", "theta", "thetadot")
     feature_names = ("y", "ydot", "sin_theta", "cos_theta", "thetadot")
+    feature_units = ("m", "m/s", "", "", "rad/s")
     box_names = ("y", "ydot", "theta", "thetadot")
 
     def __init__(

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -52,8 +52,9 @@ class DmcSystem(MjcfSystem):
     ``control_timestep / timestep``), its action bounds (``action_spec``), and its
     initial state: ``x0`` is the state the task's ``initialize_episode`` sets after
     ``suite.load(domain, task, task_kwargs={"random": seed})`` and one reset, so it
-    is fixed by ``system.seed`` (joint velocities included). States, box and grid
-    are those of ``MjcfSystem`` on the task's model. Tasks with free or ball joints
+    is fixed by ``system.seed`` (joint velocities included). States, box, grid,
+    velocity-limit estimate and left-out joints are those of ``MjcfSystem`` on the
+    task's model. Tasks with free or ball joints
     or actuators with internal state are refused, naming the task and the reason.
 
     Args:
@@ -62,8 +63,10 @@ class DmcSystem(MjcfSystem):
         Others as ``MjcfSystem``.
     """
 
-    def __init__(self, *, task: str, seed: int = 0, velocity_limit: float = 10.0,
-                 slide_limit: float = 1.0, box_low: Sequence[float] | None = None,
+    def __init__(self, *, task: str, seed: int = 0,
+                 velocity_limit: float | Mapping[str, float] | None = None,
+                 slide_limit: float = 1.0, exclude_joints: Sequence[str] = (),
+                 box_low: Sequence[float] | None = None,
                  box_high: Sequence[float] | None = None,
                  grid_dims: Sequence[str] | None = None, grid_bins: int | Sequence[int] = 10,
                  invariant_features: Sequence[str] = ()) -> None:
@@ -81,5 +84,6 @@ class DmcSystem(MjcfSystem):
                     u_min=np.broadcast_to(spec.minimum, spec.shape),
                     u_max=np.broadcast_to(spec.maximum, spec.shape),
                     velocity_limit=velocity_limit, slide_limit=slide_limit,
-                    box_low=box_low, box_high=box_high, grid_dims=grid_dims,
-                    grid_bins=grid_bins, invariant_features=invariant_features)
+                    exclude_joints=exclude_joints, box_low=box_low, box_high=box_high,
+                    grid_dims=grid_dims, grid_bins=grid_bins,
+                    invariant_features=invariant_features)

@@ -73,6 +73,7 @@ class Reacher2(MujocoSystem):
         self.state_names = (f"cos_{names[0]}", f"cos_{names[1]}", f"sin_{names[0]}",
                             f"sin_{names[1]}", "vx", "vy")
         self.feature_names = self.state_names
+        self.feature_units = ("", "", "", "", "m/s", "m/s")
         self.box_names = (*names, "vx", "vy")
         x0 = self.encode(sim.model.qpos0[None].astype(np.float64), np.zeros((1, 2)))[0]
         super().__init__(

@@ -1,0 +1,214 @@
+"""The study's comparison with the paper, and the README's results section, from results/.
+
+    python benchmarks/results_readme.py [--results results] [--readme README.md]
+
+Reads the study's runs (``results/<system>/runs``, see ``benchmarks/study.sh``) with
+``glx.report.load_sweep`` and writes ``results/comparison.md``: for each system the
+paper's claims of §V beside what was measured, each ordering claim with a paired
+one-sided Wilcoxon signed-rank test over seeds (runs of one seed share their
+initial data), and the paper's Table 2 beside glx's times. The README section
+between ``<!-- results:begin -->`` and ``<!-- results:end -->`` is replaced by a
+summary of the same numbers; nothing in it is typed by hand.
+
+Accuracy score of a run: the mean over GP-state dimensions of its final RMSE
+divided by the mean final RMSE of ``random`` on that dimension (1 = as good as
+random actions; lower is better), for one-step (eq. 20) and long-term (eq. 23)
+prediction. Dimensions are put on one scale this way because their units differ.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+from pathlib import Path
+
+from scipy.stats import spearmanr, wilcoxon
+
+from glx.report import Group, Run, in_loop_seconds, load_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+SYSTEMS = {"cartpole": "cart-pole", "reacher2": "modified Reacher-v2",
+           "reacher3": "3-link reacher"}
+TABLE_2 = {  # seconds per run; Info on the reachers: 4 iterations
+    "cartpole": {"sepa": 101, "info": 786, "glob": 179, "iglob": 140},
+    "reacher2": {"sepa": 1221, "info": 1499, "glob": 1933, "iglob": 1799},
+    "reacher3": {"sepa": 5488, "info": 3870, "glob": 7288, "iglob": 7342},
+}
+# §V: (better, worse) pairs of the paper's orderings; "≈" pairs are reported, not tested
+CLAIMS = {
+    "cartpole": {"order": [("glob", "sepa"), ("iglob", "sepa"), ("sepa", "info"),
+                           ("iglob", "glob")],
+                 "text": "Glob and iGlob best, then Sepa, Info worst; iGlob slightly "
+                         "better than Glob"},
+    "reacher2": {"order": [("glob", "info"), ("iglob", "info"), ("info", "sepa"),
+                           ("iglob", "glob")],
+                 "text": "Glob ≈ iGlob best, then Info, Sepa worst; iGlob better than Glob"},
+    "reacher3": {"order": [("glob", "info"), ("iglob", "info"), ("info", "sepa"),
+                           ("iglob", "glob")],
+                 "text": "Glob ≈ iGlob best, then Info, Sepa worst"},
+}
+ALPHA = 0.05
+
+
+def _seed(run: Run) -> int:
+    return int(run.config["seed"])
+
+
+def scores(groups: list[Group], family: str) -> dict[str, dict[int, float]]:
+    """``{method: {seed: score}}``, the accuracy score of the module docstring."""
+    by_method = {g.runs[0].method: g for g in groups}
+    dims = list(groups[0].runs[0].records[-1][family])
+    base = {d: statistics.fmean(r.records[-1][family][d] for r in by_method["random"].runs)
+            for d in dims}
+    return {m: {_seed(r): statistics.fmean(r.records[-1][family][d] / base[d] for d in dims)
+                for r in g.runs} for m, g in by_method.items()}
+
+
+def explore(groups: list[Group]) -> dict[str, dict[int, float]]:
+    return {g.runs[0].method: {_seed(r): r.records[-1]["exploration_ratio"] for r in g.runs}
+            for g in groups}
+
+
+def paired(better: dict[int, float], worse: dict[int, float], lower_is_better: bool = True
+           ) -> tuple[int, int, float, float]:
+    """(seeds, seeds where ``better`` wins, median difference, one-sided p)."""
+    seeds = sorted(set(better) & set(worse))
+    diff = [better[s] - worse[s] for s in seeds]
+    if not lower_is_better:
+        diff = [-d for d in diff]
+    wins = sum(d < 0 for d in diff)
+    p = float(wilcoxon(diff, alternative="less").pvalue) if any(diff) else 1.0
+    return len(seeds), wins, statistics.median(diff), p
+
+
+def _ms(values: dict[int, float]) -> str:
+    v = list(values.values())
+    return f"{statistics.fmean(v):.3g} ± {statistics.stdev(v) if len(v) > 1 else 0:.2g}"
+
+
+def system_section(system: str, groups: list[Group], n_iter: int) -> tuple[list[str], list[str]]:
+    """(comparison.md lines, README lines) of one system."""
+    one, long, expl = scores(groups, "onestep_rmse"), scores(groups, "longterm_rmse"), \
+        explore(groups)
+    methods = [m for m in ("random", "sepa", "info", "glob", "iglob") if m in one]
+    k = min(len(v) for v in one.values())
+    lines = [f"## {SYSTEMS.get(system, system)} ({system}, {n_iter} iterations, {k} seeds)", "",
+             f"Paper (§V): {CLAIMS[system]['text']}; exploration ratios track accuracy.", "",
+             "| method | one-step score | long-term score | exploration ratio |",
+             "|---|---|---|---|"]
+    lines += [f"| {m} | {_ms(one[m])} | {_ms(long[m])} | {_ms(expl[m])} |" for m in methods]
+    lines += ["", "Score: mean over dimensions of final RMSE / random's mean final RMSE "
+              "(lower is better); mean ± std over seeds.", "",
+              "| claim | measure | seeds | better wins | median difference | p (Wilcoxon, "
+              "one-sided) | holds |", "|---|---|---|---|---|---|---|"]
+    verdicts = []
+    for better, worse in CLAIMS[system]["order"]:
+        held = []
+        for name, table, low in (("one-step", one, True), ("long-term", long, True),
+                                 ("exploration", expl, False)):
+            if better not in table or worse not in table:
+                continue
+            n, wins, med, p = paired(table[better], table[worse], low)
+            ok = p < ALPHA
+            held.append(ok)
+            lines.append(f"| {better} better than {worse} | {name} | {n} | {wins} | "
+                         f"{med:+.3g} | {p:.3g} | {'yes' if ok else 'not shown'} |")
+        verdicts.append((better, worse, held))
+    means = {m: statistics.fmean(one[m].values()) for m in methods}
+    rho = spearmanr([means[m] for m in methods],
+                    [statistics.fmean(expl[m].values()) for m in methods]).statistic
+    lines += ["", f"Exploration ratio vs one-step score over the {len(methods)} methods: "
+              f"Spearman ρ = {rho:.2f} (the paper's claim predicts a negative ρ: more "
+              "exploration, lower error).", ""]
+    order = " < ".join(sorted(methods, key=means.get))
+    readme = [f"* **{SYSTEMS.get(system, system)}** ({k} seeds, {n_iter} iterations): "
+              f"one-step score, best first: {order}. Paper: {CLAIMS[system]['text']}."]
+    for better, worse, held in verdicts:
+        if held:
+            readme.append(f"  {better} better than {worse} (one-step / long-term / "
+                          f"exploration, p < {ALPHA}): "
+                          + " / ".join("yes" if h else "not shown" for h in held) + ".")
+    return lines, readme
+
+
+def time_section(sweeps: dict[str, list[Group]]) -> list[str]:
+    lines = ["## Time per run beside the paper's Table 2", "",
+             "In-loop seconds per run (mean ± std over seeds; the sum of the fit, plan, "
+             "execute and evaluate phases) in the study, two jobs at a time on this 2-core "
+             "machine (`benchmarks/results/runtime.md` times one run at a time); the "
+             "paper's figure and the ratio "
+             "beside it. Info on the reachers: the paper's figure covers 4 iterations, glx's "
+             "all of them (its first 4 in parentheses).", "",
+             "| system | " + " | ".join(("sepa", "info", "glob", "iglob")) + " |",
+             "|---|---|---|---|---|"]
+    for system, groups in sweeps.items():
+        cells = []
+        by = {g.runs[0].method: g for g in groups}
+        for m in ("sepa", "info", "glob", "iglob"):
+            if m not in by:
+                cells.append("-")
+                continue
+            t = [in_loop_seconds(r) for r in by[m].runs]
+            cell = f"{statistics.fmean(t):.1f} ± {statistics.stdev(t):.1f} s"
+            paper = TABLE_2[system][m]
+            if m == "info" and system != "cartpole":
+                t4 = [sum(sum(x["time"].values()) for x in r.records if x["iteration"] <= 4)
+                      for r in by[m].runs]
+                cell += f" ({statistics.fmean(t4):.1f} s)"
+                ratio = paper / statistics.fmean(t4)
+            else:
+                ratio = paper / statistics.fmean(t)
+            cells.append(f"{cell}; paper {paper} s ({ratio:.0f}×)")
+        lines.append(f"| {system} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--results", type=Path, default=ROOT / "results")
+    parser.add_argument("--readme", type=Path, default=ROOT / "README.md")
+    args = parser.parse_args()
+    sweeps, n_iters, lines, readme = {}, {}, [], []
+    for system in SYSTEMS:
+        runs = args.results / system / "runs"
+        if not runs.is_dir():
+            continue
+        sweep = load_sweep(runs)
+        if system not in sweep.groups:
+            continue
+        groups = sweep.groups[system]
+        if len({g.runs[0].method for g in groups}) != len(groups) or "random" not in {
+                g.runs[0].method for g in groups}:
+            raise SystemExit(f"{runs}: expected one group per method, random among them; "
+                             f"got {[g.label for g in groups]}")
+        sweeps[system], n_iters[system] = groups, groups[0].iterations[-1]
+        sec, rd = system_section(system, groups, n_iters[system])
+        lines += sec
+        readme += rd
+        if sweep.jobs("incomplete") or sweep.jobs("failed"):
+            note = (f"{len(sweep.jobs('incomplete'))} incomplete and "
+                    f"{len(sweep.jobs('failed'))} failed jobs left out (see "
+                    f"results/{system}/report.md)")
+            lines += [f"Note: {note}.", ""]
+            readme.append(f"  Note: {note}.")
+    if not sweeps:
+        raise SystemExit(f"no study runs under {args.results}/<system>/runs")
+    lines = ["# glx against the paper", "",
+             "Generated by `python benchmarks/results_readme.py` from the study's runs "
+             "(`bash benchmarks/study.sh`). Paired tests: one-sided Wilcoxon signed-rank over "
+             f"seeds, 'yes' where p < {ALPHA}.", "", *lines, *time_section(sweeps), ""]
+    (args.results / "comparison.md").write_text("\n".join(lines))
+    text = args.readme.read_text()
+    begin, end = "<!-- results:begin -->", "<!-- results:end -->"
+    if begin in text and end in text:
+        head, rest = text.split(begin, 1)
+        body = ["", "Generated by `benchmarks/results_readme.py` from `results/` (the study, "
+                "`bash benchmarks/study.sh`); per-system reports with figures in "
+                "`results/<system>/report.md`, tests and times in `results/comparison.md`.",
+                "", *readme, "", *time_section(sweeps)[4:], ""]
+        args.readme.write_text(head + begin + "\n".join(body) + end + rest.split(end, 1)[1])
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,138 @@
+"""The sweep report, the notebook on top of it, and sweeps through real launchers."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+import nbformat
+import pytest
+from conftest import SHRINK
+from nbclient import NotebookClient
+from nbclient.exceptions import CellExecutionError
+from omegaconf import OmegaConf
+
+from glx.logging import read_metrics
+from glx.report import load_sweep
+from glx.report import main as report_main
+from glx.run import run
+
+ROOT = Path(__file__).resolve().parents[1]
+NOTEBOOK = ROOT / "notebooks" / "reproduce_figures.ipynb"
+ENV = {**os.environ, "MUJOCO_GL": "disable", "OMP_NUM_THREADS": "1"}
+
+
+def _sweep(*overrides: str, cwd: Path) -> subprocess.CompletedProcess:
+    """``python -m glx -m`` with the tests' shrunk settings."""
+    return subprocess.run([sys.executable, "-m", "glx", "-m", *SHRINK, *overrides], cwd=cwd,
+                          env=ENV, capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    """A real multirun: method.M x method.T x seed; two of the four (M, T) pairs do not
+    add up to the rollout length, so their four jobs fail."""
+    root = tmp_path_factory.mktemp("sweep")
+    proc = _sweep("method=iglob", "seed=0,1", "method.M=5,4", "method.T=3,4",
+                f"hydra.sweep.dir={root}", cwd=root)
+    assert proc.returncode != 0  # Hydra reports the failed jobs after the others ran
+    return root
+
+
+def test_report_groups_by_the_settings_that_differ_and_lists_failures(sweep, tmp_path):
+    report_main([str(sweep), "--out", str(tmp_path)])
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    groups = summary["cartpole"]
+    assert set(groups) == {"iglob (method.M=4, method.T=4)", "iglob (method.M=5, method.T=3)"}
+    for g in groups.values():
+        assert g["seeds"] == 2 and g["iteration"] == 2  # an int, not a mean/std pair
+        # the group's mean is the mean over its runs' final records
+        finals = [read_metrics(sweep / r / "metrics.jsonl")[-1]["onestep_rmse"]["thetadot"]
+                  for r in g["runs"]]
+        assert g["final"]["onestep_rmse/thetadot"]["mean"] == pytest.approx(
+            statistics.fmean(finals))
+        assert g["final"]["onestep_rmse/thetadot"]["std"] == pytest.approx(
+            statistics.stdev(finals))
+    failed = summary["jobs"]["failed"]
+    assert len(failed) == 4 and all("glx: error" in f["message"] for f in failed)
+    assert all("actions per iteration" in f["message"] for f in failed)
+    text = (tmp_path / "report.md").read_text()
+    assert "4 complete, 0 incomplete, 4 failed" in text
+    assert "## Time per run" in text and "iglob (method.M=4, method.T=4)" in text
+    with (tmp_path / "final.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert {r["metric"] for r in rows} >= {"onestep_rmse", "longterm_mape", "exploration_ratio"}
+    dims = [r["dimension"] for r in rows if r["metric"] == "onestep_rmse"][:5]
+    assert dims == ["y", "ydot", "sin_theta", "cos_theta", "thetadot"]  # state order
+    for name in ("onestep_rmse", "onestep_mape", "longterm_rmse", "longterm_mape",
+                 "exploration_ratio", "entropy_sum"):
+        assert (tmp_path / f"{name}.png").stat().st_size > 10_000
+
+
+def test_report_never_averages_runs_of_different_length_or_incomplete_runs(small_cfg,
+                                                                          tmp_path):
+    runs = tmp_path / "runs"
+    for n_iter in (1, 2):
+        run(small_cfg("method=random", f"n_iter={n_iter}"), output_dir=runs / f"n{n_iter}")
+    run(small_cfg("method=random", "n_iter=2", "seed=1"), output_dir=runs / "cut")
+    metrics = runs / "cut" / "metrics.jsonl"
+    metrics.write_text(metrics.read_text().splitlines(keepends=True)[0])  # stopped after 1
+    sweep = load_sweep(runs)
+    labels = sorted(g.label for g in sweep.groups["cartpole"])
+    assert labels == ["random (n_iter=1)", "random (n_iter=2)"]
+    assert all(len(g.runs) == 1 for g in sweep.groups["cartpole"])
+    (cut,) = sweep.jobs("incomplete")
+    assert cut.path.name == "cut" and "1 of 2 iterations" in cut.message
+
+
+def test_report_refuses_a_dir_without_runs(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        report_main([str(tmp_path)])
+    assert "no runs" in capsys.readouterr().err
+
+
+def _run_notebook(sweep_dir: Path, out: Path) -> None:
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    (param,) = [c for c in nb.cells if "parameters" in c.metadata.get("tags", [])]
+    param.source = f"SWEEP = {str(sweep_dir)!r}\nFIGURES = {str(out)!r}"
+    NotebookClient(nb, timeout=240, kernel_name="python3",
+                   resources={"metadata": {"path": str(out)}}).execute()
+
+
+def test_notebook_shows_the_reports_figures_and_fails_loudly_without_runs(sweep, tmp_path):
+    _run_notebook(sweep, tmp_path)
+    assert (tmp_path / "onestep_rmse.png").is_file() and (tmp_path / "report.md").is_file()
+    with pytest.raises(CellExecutionError, match="no complete glx runs"):
+        _run_notebook(tmp_path / "empty", tmp_path)
+
+
+def test_a_sweep_runs_through_submitit_local(tmp_path):
+    proc = _sweep("hydra/launcher=submitit_local", "method=random", "seed=0,1",
+                f"hydra.sweep.dir={tmp_path}", "hydra.launcher.timeout_min=5", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    dirs = sorted(p.parent for p in tmp_path.rglob("metrics.jsonl"))
+    assert len(dirs) == 2
+    seeds = set()
+    for d in dirs:
+        records = read_metrics(d / "metrics.jsonl")
+        assert [r["iteration"] for r in records] == [1, 2]
+        seeds.add(OmegaConf.load(d / "config.yaml").seed)
+    assert seeds == {0, 1}
+
+
+def test_the_slurm_preset_composes():
+    proc = subprocess.run([sys.executable, "-m", "glx", "hydra/launcher=slurm",
+                           "hydra.launcher.partition=cpu", "--cfg", "hydra", "-p",
+                           "hydra.launcher"], env=ENV, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    text = proc.stdout
+    assert "SlurmLauncher" in text and "partition: cpu" in text
+    for option in ("cpus_per_task: 1", "array_parallelism:", "timeout_min:", "mem_gb:",
+                   "OMP_NUM_THREADS=1"):
+        assert option in text
