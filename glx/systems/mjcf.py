@@ -185,22 +185,25 @@ class MujocoSystem(System):
 
 def bang_bang_reach(sim: MujocoSim, qpos0: np.ndarray, qvel0: np.ndarray,
                     u_min: np.ndarray, u_max: np.ndarray, *, rollouts: int = 16,
-                    steps: int = 200, switch: float = 0.1,
+                    steps: int = 200, switch: tuple[float, float] = (0.005, 0.2),
                     seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Joint positions and velocities reached by random bang-bang rollouts from x0.
 
     ``rollouts`` rollouts of ``steps`` actions; each actuator sits at one of its
-    bounds and flips to the other with probability ``switch`` per step (bangs of
-    about ten steps), from a fixed ``seed``. Returns the reached joint states,
+    bounds and flips to the other with a per-step probability that is spread
+    geometrically over ``switch`` across the rollouts (bangs of 5 to 200 steps:
+    long ones reach the top speeds of slow systems, short ones shake fast ones),
+    from a fixed ``seed``. Returns the reached joint states,
     `(rollouts * (steps + 1)) x nq` and `... x nv` (diverged steps left out).
     """
     rng = np.random.default_rng(seed)
+    flip = np.geomspace(*switch, rollouts)[:, None]
     side = rng.integers(0, 2, size=(rollouts, sim.model.nu)).astype(bool)
     qpos = np.repeat(qpos0[None], rollouts, 0)
     qvel = np.repeat(qvel0[None], rollouts, 0)
     seen_q, seen_v = [qpos], [qvel]
     for _ in range(steps):
-        side ^= rng.random(side.shape) < switch
+        side ^= rng.random(side.shape) < flip
         qpos, qvel = sim.step(qpos, qvel, np.where(side, u_max, u_min))
         ok = np.isfinite(qpos).all(1) & np.isfinite(qvel).all(1)
         seen_q.append(qpos[ok])
