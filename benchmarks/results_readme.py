@@ -48,6 +48,7 @@ CLAIMS = {
                  "text": "Glob ≈ iGlob best, then Info, Sepa worst"},
 }
 ALPHA = 0.05
+METHODS = ("random", "sepa", "info", "glob", "iglob")
 
 
 def _seed(run: Run) -> int:
@@ -70,15 +71,44 @@ def explore(groups: list[Group]) -> dict[str, dict[int, float]]:
 
 
 def paired(better: dict[int, float], worse: dict[int, float], lower_is_better: bool = True
-           ) -> tuple[int, int, float, float]:
-    """(seeds, seeds where ``better`` wins, median difference, one-sided p)."""
+           ) -> tuple[int, int, float, float, float]:
+    """(seeds, seeds where ``better`` wins, median difference, one-sided p of the claim,
+    one-sided p of the opposite claim); differences are ``better - worse`` in the
+    direction where negative favours ``better``."""
     seeds = sorted(set(better) & set(worse))
     diff = [better[s] - worse[s] for s in seeds]
     if not lower_is_better:
         diff = [-d for d in diff]
     wins = sum(d < 0 for d in diff)
-    p = float(wilcoxon(diff, alternative="less").pvalue) if any(diff) else 1.0
-    return len(seeds), wins, statistics.median(diff), p
+    if not any(diff):
+        return len(seeds), wins, 0.0, 1.0, 1.0
+    return (len(seeds), wins, statistics.median(diff),
+            float(wilcoxon(diff, alternative="less").pvalue),
+            float(wilcoxon(diff, alternative="greater").pvalue))
+
+
+def verdict(p: float, p_opposite: float) -> str:
+    return "yes" if p < ALPHA else ("reversed" if p_opposite < ALPHA else "not shown")
+
+
+def restart_gap(groups: list[Group],
+                method: str = "info") -> tuple[float, float, int] | None:
+    """How much worse than the best restart the median and worst restarts of
+    ``method``'s planning problem (Info: eq. 11) end, relative, median over all
+    iterations and seeds: what one start would lose (the paper used one)."""
+    by = {g.runs[0].method: g for g in groups}
+    if method not in by:
+        return None
+    med, worst = [], []
+    for run in by[method].runs:
+        for record in run.records:
+            fvals = record.get("plan", {}).get("trajectory/fvals")
+            if fvals and min(fvals) != 0:
+                best = min(fvals)
+                med.append((statistics.median(fvals) - best) / abs(best))
+                worst.append((max(fvals) - best) / abs(best))
+    restarts = int(by[method].runs[0].config["planner.restarts"])
+    return (statistics.median(med), statistics.median(worst), restarts) if med else None
 
 
 def _ms(values: dict[int, float]) -> str:
@@ -100,19 +130,19 @@ def system_section(system: str, groups: list[Group], n_iter: int) -> tuple[list[
     lines += ["", "Score: mean over dimensions of final RMSE / random's mean final RMSE "
               "(lower is better); mean ± std over seeds.", "",
               "| claim | measure | seeds | better wins | median difference | p (Wilcoxon, "
-              "one-sided) | holds |", "|---|---|---|---|---|---|---|"]
+              "one-sided) | p of the opposite | holds |", "|---|---|---|---|---|---|---|---|"]
     verdicts = []
-    for better, worse in CLAIMS[system]["order"]:
+    pairs = [(m, "random") for m in methods if m != "random"] + CLAIMS[system]["order"]
+    for better, worse in pairs:
         held = []
         for name, table, low in (("one-step", one, True), ("long-term", long, True),
                                  ("exploration", expl, False)):
             if better not in table or worse not in table:
                 continue
-            n, wins, med, p = paired(table[better], table[worse], low)
-            ok = p < ALPHA
-            held.append(ok)
+            n, wins, med, p, p_opp = paired(table[better], table[worse], low)
+            held.append(verdict(p, p_opp))
             lines.append(f"| {better} better than {worse} | {name} | {n} | {wins} | "
-                         f"{med:+.3g} | {p:.3g} | {'yes' if ok else 'not shown'} |")
+                         f"{med:+.3g} | {p:.3g} | {p_opp:.3g} | {held[-1]} |")
         verdicts.append((better, worse, held))
     means = {m: statistics.fmean(one[m].values()) for m in methods}
     rho = spearmanr([means[m] for m in methods],
@@ -120,15 +150,28 @@ def system_section(system: str, groups: list[Group], n_iter: int) -> tuple[list[
     lines += ["", f"Exploration ratio vs one-step score over the {len(methods)} methods: "
               f"Spearman ρ = {rho:.2f} (the paper's claim predicts a negative ρ: more "
               "exploration, lower error).", ""]
+    gap = restart_gap(groups)
+    if gap is not None:
+        lines += [f"Info's eq. 11, solved by glx from {gap[2]} restarts "
+                  "at once (L-BFGS-B, exact gradients through the mean-and-variance "
+                  f"rollout): the median restart ends {100 * gap[0]:.1f} % and the worst "
+                  f"{100 * gap[1]:.1f} % above the best one's objective (median over "
+                  "iterations and seeds). The paper solved it by multiple shooting with CasADi, "
+                  "a local solver (no restarts are mentioned), and names a bad local optimum "
+                  "as Info's weakness; a single start here would typically end where the "
+                  "median restart does.", ""]
     order = " < ".join(sorted(methods, key=means.get))
-    readme = [f"* **{SYSTEMS.get(system, system)}** ({k} seeds, {n_iter} iterations): "
-              f"one-step score, best first: {order}. Paper: {CLAIMS[system]['text']}."]
+    readme = [f"**{SYSTEMS.get(system, system)}** ({k} seeds, {n_iter} iterations; "
+              f"paper: {CLAIMS[system]['text']}). One-step score, best first: {order}.", "",
+              "| method | one-step score | long-term score | exploration ratio |",
+              "|---|---|---|---|",
+              *(f"| {m} | {_ms(one[m])} | {_ms(long[m])} | {_ms(expl[m])} |" for m in methods),
+              "", f"Paired tests over seeds (one-step / long-term / exploration ratio; yes: "
+              f"p < {ALPHA}; reversed: the opposite holds at p < {ALPHA}):"]
     for better, worse, held in verdicts:
         if held:
-            readme.append(f"  {better} better than {worse} (one-step / long-term / "
-                          f"exploration, p < {ALPHA}): "
-                          + " / ".join("yes" if h else "not shown" for h in held) + ".")
-    return lines, readme
+            readme.append(f"* {better} better than {worse}: " + " / ".join(held))
+    return lines, [*readme, ""]
 
 
 def time_section(sweeps: dict[str, list[Group]]) -> list[str]:
@@ -177,10 +220,17 @@ def main() -> None:
         if system not in sweep.groups:
             continue
         groups = sweep.groups[system]
-        if len({g.runs[0].method for g in groups}) != len(groups) or "random" not in {
-                g.runs[0].method for g in groups}:
-            raise SystemExit(f"{runs}: expected one group per method, random among them; "
-                             f"got {[g.label for g in groups]}")
+        methods = [g.runs[0].method for g in groups]
+        if len(set(methods)) != len(groups):
+            raise SystemExit(f"{runs}: expected one group per method; got "
+                             f"{[g.label for g in groups]}")
+        if set(methods) != set(METHODS):
+            done = len(sweep.jobs("complete"))
+            lines += [f"## {SYSTEMS[system]} ({system}): in progress, {done} runs complete "
+                      f"(methods {', '.join(methods)})", ""]
+            readme += [f"**{SYSTEMS[system]}**: the study is in progress ({done} runs "
+                       "complete); `bash benchmarks/study.sh` continues it.", ""]
+            continue
         sweeps[system], n_iters[system] = groups, groups[0].iterations[-1]
         sec, rd = system_section(system, groups, n_iters[system])
         lines += sec
@@ -190,13 +240,14 @@ def main() -> None:
                     f"{len(sweep.jobs('failed'))} failed jobs left out (see "
                     f"results/{system}/report.md)")
             lines += [f"Note: {note}.", ""]
-            readme.append(f"  Note: {note}.")
+            readme += [f"Note: {note}.", ""]
     if not sweeps:
         raise SystemExit(f"no study runs under {args.results}/<system>/runs")
     lines = ["# glx against the paper", "",
              "Generated by `python benchmarks/results_readme.py` from the study's runs "
              "(`bash benchmarks/study.sh`). Paired tests: one-sided Wilcoxon signed-rank over "
-             f"seeds, 'yes' where p < {ALPHA}.", "", *lines, *time_section(sweeps), ""]
+             f"seeds, 'yes' where p < {ALPHA}, 'reversed' where the opposite ordering holds at "
+             f"p < {ALPHA}.", "", *lines, *time_section(sweeps), ""]
     (args.results / "comparison.md").write_text("\n".join(lines))
     text = args.readme.read_text()
     begin, end = "<!-- results:begin -->", "<!-- results:end -->"
@@ -205,7 +256,10 @@ def main() -> None:
         body = ["", "Generated by `benchmarks/results_readme.py` from `results/` (the study, "
                 "`bash benchmarks/study.sh`); per-system reports with figures in "
                 "`results/<system>/report.md`, tests and times in `results/comparison.md`.",
-                "", *readme, "", *time_section(sweeps)[4:], ""]
+                "", *readme, "In-loop seconds per run in the study (two jobs at a time) beside "
+                "the paper's Table 2 (Info on the reachers: its first 4 iterations in "
+                "parentheses, as the paper's figure):", "",
+                *time_section(sweeps)[-len(sweeps) - 2:], ""]
         args.readme.write_text(head + begin + "\n".join(body) + end + rest.split(end, 1)[1])
     print("\n".join(lines))
 

@@ -38,6 +38,8 @@ for system in "$@"; do
       hydra.sweep.dir="$runs" 'hydra.sweep.subdir=${hydra:runtime.choices.method}_seed${seed}' \
       hydra/launcher=joblib hydra.launcher.n_jobs=2
   done
-  [[ -n "${ONLY_RUNS:-}" ]] || python -m glx.report "$runs" --out "$results/$system"
+  mark=()  # the paper ran Info for 4 iterations on the reachers (memory)
+  [[ $system == cartpole ]] || mark=(--mark "4:the paper's Info stops (memory)")
+  [[ -n "${ONLY_RUNS:-}" ]] || python -m glx.report "$runs" --out "$results/$system" "${mark[@]}"
 done
 [[ -n "${ONLY_RUNS:-}" ]] || python benchmarks/results_readme.py

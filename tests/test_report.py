@@ -45,7 +45,7 @@ def sweep(tmp_path_factory):
 
 
 def test_report_groups_by_the_settings_that_differ_and_lists_failures(sweep, tmp_path):
-    report_main([str(sweep), "--out", str(tmp_path)])
+    report_main([str(sweep), "--out", str(tmp_path), "--mark", "1:a marked iteration"])
     summary = json.loads((tmp_path / "summary.json").read_text())
     groups = summary["cartpole"]
     assert set(groups) == {"iglob (method.M=4, method.T=4)", "iglob (method.M=5, method.T=3)"}
@@ -63,6 +63,7 @@ def test_report_groups_by_the_settings_that_differ_and_lists_failures(sweep, tmp
     assert all("actions per iteration" in f["message"] for f in failed)
     text = (tmp_path / "report.md").read_text()
     assert "4 complete, 0 incomplete, 4 failed" in text
+    assert "Iteration 1 is marked in the figures: a marked iteration" in text
     assert "## Time per run" in text and "iglob (method.M=4, method.T=4)" in text
     with (tmp_path / "final.csv").open() as fh:
         rows = list(csv.DictReader(fh))

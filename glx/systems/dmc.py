@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 from collections.abc import Mapping, Sequence
 
@@ -14,6 +15,8 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 
 
 def _suite():
+    # dm_control logs its rendering set-up at INFO through absl; glx never renders
+    logging.getLogger("absl").setLevel(logging.WARNING)
     from dm_control import suite  # imported on use: dm_control is slow to import
 
     return suite
