@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import math
 from abc import abstractmethod
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +17,7 @@ from torch import Tensor
 from glx.systems.base import System
 
 log = logging.getLogger(__name__)
+Hold = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 ASSETS = Path(__file__).with_name("assets")
 _HINGE, _SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
 _DIVERGED = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
@@ -186,14 +187,15 @@ class MujocoSystem(System):
 def bang_bang_reach(sim: MujocoSim, qpos0: np.ndarray, qvel0: np.ndarray,
                     u_min: np.ndarray, u_max: np.ndarray, *, rollouts: int = 16,
                     steps: int = 200, switch: tuple[float, float] = (0.005, 0.2),
-                    seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+                    seed: int = 0, hold: Hold | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Joint positions and velocities reached by random bang-bang rollouts from x0.
 
     ``rollouts`` rollouts of ``steps`` actions; each actuator sits at one of its
     bounds and flips to the other with a per-step probability that is spread
     geometrically over ``switch`` across the rollouts (bangs of 5 to 200 steps:
     long ones reach the top speeds of slow systems, short ones shake fast ones),
-    from a fixed ``seed``. Returns the reached joint states,
+    from a fixed ``seed``; ``hold`` (a system's ``hold``) resets left-out joints
+    between steps. Returns the reached joint states,
     `(rollouts * (steps + 1)) x nq` and `... x nv` (diverged steps left out).
     """
     rng = np.random.default_rng(seed)
@@ -205,6 +207,8 @@ def bang_bang_reach(sim: MujocoSim, qpos0: np.ndarray, qvel0: np.ndarray,
     for _ in range(steps):
         side ^= rng.random(side.shape) < flip
         qpos, qvel = sim.step(qpos, qvel, np.where(side, u_max, u_min))
+        if hold is not None:
+            qpos, qvel = hold(qpos, qvel)
         ok = np.isfinite(qpos).all(1) & np.isfinite(qvel).all(1)
         seen_q.append(qpos[ok])
         seen_v.append(qvel[ok])
@@ -298,7 +302,7 @@ class MjcfSystem(MujocoSystem):
         self._qpos0, self._qvel0 = qpos0, qvel0
         hinge = sim.hinge[self.kept]
         names = tuple(n for n, k in zip(all_names, self.kept, strict=True) if k)
-        self.joint_names, self._hinge = names, hinge
+        self._hinge = hinge  # of the kept joints
         self.state_names = (tuple(f"cos_{n}" for n, h in zip(names, hinge, strict=True) if h)
                             + tuple(f"sin_{n}" for n, h in zip(names, hinge, strict=True) if h)
                             + tuple(n for n, h in zip(names, hinge, strict=True) if not h)
@@ -308,7 +312,7 @@ class MjcfSystem(MujocoSystem):
                               + tuple("rad/s" if h else "m/s" for h in hinge))
         self.box_names = tuple(names) + tuple(f"{n}_dot" for n in names)
         reach_q, reach_v = bang_bang_reach(sim, qpos0, qvel0, np.asarray(u_min),
-                                           np.asarray(u_max))
+                                           np.asarray(u_max), hold=self.hold)
         reach_q, reach_v = reach_q[:, self.kept], reach_v[:, self.kept]
         self.estimated: dict[str, float] | None = None
         if velocity_limit is None:
