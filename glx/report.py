@@ -5,7 +5,7 @@
 Every directory under ``SWEEP_DIR`` that holds a run's ``config.yaml`` (glx's own,
 or Hydra's ``.hydra/config.yaml`` for a job that never started) is a job: complete
 (its ``metrics.jsonl`` reaches ``n_iter``), incomplete (stopped, or still running)
-or failed (no record; the last line of its log says why). Complete runs are
+or failed (no record, and its log names an error, which the report quotes). Complete runs are
 grouped by system (``system_name``), then by every setting that differs between
 the runs (seed aside), each named in the group's label; incomplete and failed jobs
 are listed, never averaged. Per system the report writes, under ``--out``
@@ -154,12 +154,11 @@ def _config(run_dir: Path) -> dict[str, Any]:
     return {}
 
 
-def _failure(run_dir: Path) -> str:
-    """The last error line of a job's log (Hydra writes ``<job name>.log``)."""
-    lines = [ln.strip() for log in sorted(run_dir.glob("*.log"))
-             for ln in log.read_text(errors="replace").splitlines() if ln.strip()]
-    errors = [ln for ln in lines if "error" in ln.lower() or "Error" in ln]
-    return (errors or lines or ["no metrics.jsonl and no log"])[-1][:300]
+def _error(run_dir: Path) -> str | None:
+    """The last error line of a job's log (Hydra writes ``<job name>.log``), if any."""
+    errors = [ln.strip() for log in sorted(run_dir.glob("*.log"))
+              for ln in log.read_text(errors="replace").splitlines() if "error" in ln.lower()]
+    return errors[-1][:300] if errors else None
 
 
 def _job(run_dir: Path) -> Run:
@@ -170,7 +169,11 @@ def _job(run_dir: Path) -> Run:
     except ValueError:  # a line cut short by a kill
         records = []
     if not records:
-        return Run(run_dir, config, [], "failed", _failure(run_dir))
+        error = _error(run_dir)
+        if error is not None:
+            return Run(run_dir, config, [], "failed", error)
+        return Run(run_dir, config, [], "incomplete", "no iteration recorded (still running, "
+                   "or stopped before its first iteration)")
     last, n_iter = int(records[-1]["iteration"]), int(config.get("n_iter", 0))
     if last < n_iter:
         return Run(run_dir, config, records, "incomplete",
