@@ -12,7 +12,10 @@
    with glx's batched per-output fit, and compares eq. 3 and the one-step RMSE.
 
 Run dirs under ``--out`` are reused, so an interrupted comparison continues.
-Writes ``benchmarks/results/speed_quality.md``.
+Writes ``benchmarks/results/speed_quality.md``. With ``--after-runs DIR`` the
+"after" runs are taken from ``DIR/<method>_seed<k>`` (e.g. the study's
+``results/cartpole/runs``) instead of being run, and ``--methods`` picks the methods;
+the paired differences then carry a two-sided Wilcoxon signed-rank p per dimension.
 """
 
 from __future__ import annotations
@@ -55,27 +58,37 @@ def _mean_std(values: list[float]) -> str:
     return f"{statistics.fmean(values):.3g} ± {sd:.2g}"
 
 
-def run_comparison(before: Path, out: Path, seeds: list[int]) -> list[str]:
-    jobs = [(repo, out / tag / f"{m}_seed{s}", m, s) for tag, repo in
-            (("before", before), ("after", ROOT)) for m in METHODS for s in seeds]
-    with ThreadPoolExecutor(2) as pool:
+def run_comparison(before: Path, out: Path, seeds: list[int],
+                   methods: tuple[str, ...] = METHODS, after_runs: Path | None = None
+                   ) -> list[str]:
+    from scipy.stats import wilcoxon
+
+    dirs = {"before": out / "before", "after": after_runs or out / "after"}
+    jobs = [(repo, dirs[tag] / f"{m}_seed{s}", m, s) for tag, repo in
+            (("before", before), ("after", ROOT)) for m in methods for s in seeds
+            if tag == "before" or after_runs is None]
+    with ThreadPoolExecutor(1 if after_runs else 2) as pool:
         list(pool.map(lambda j: _run(*j), jobs))
     lines = []
     for family in ("onestep_rmse", "longterm_rmse"):
-        dims = list(_records(out / "after" / f"sepa_seed{seeds[0]}")[-1][family])
+        dims = list(_records(dirs["after"] / f"{methods[0]}_seed{seeds[0]}")[-1][family])
         lines += [f"### final {family.replace('_', ' ')} (iteration 4, 205 samples), "
                   f"mean ± std over {len(seeds)} seeds", "",
                   "| method | code | " + " | ".join(dims) + " |",
                   "|---|---|" + "---|" * len(dims)]
-        for m in METHODS:
-            finals = {tag: [_records(out / tag / f"{m}_seed{s}")[-1][family] for s in seeds]
+        for m in methods:
+            finals = {tag: [_records(dirs[tag] / f"{m}_seed{s}")[-1][family] for s in seeds]
                       for tag in ("before", "after")}
             for tag in ("before", "after"):
                 cells = [_mean_std([f[d] for f in finals[tag]]) for d in dims]
                 lines.append(f"| {m} | {tag} | " + " | ".join(cells) + " |")
-            diffs = [_mean_std([a[d] - b[d] for a, b in zip(finals["after"], finals["before"],
-                                                             strict=True)]) for d in dims]
-            lines.append(f"| {m} | after − before (paired) | " + " | ".join(diffs) + " |")
+            pairs = {d: [a[d] - b[d] for a, b in zip(finals["after"], finals["before"],
+                                                      strict=True)] for d in dims}
+            lines.append(f"| {m} | after − before (paired) | "
+                         + " | ".join(_mean_std(pairs[d]) for d in dims) + " |")
+            if len(seeds) >= 6:
+                lines.append(f"| {m} | Wilcoxon p (two-sided) | " + " | ".join(
+                    f"{wilcoxon(pairs[d]).pvalue:.2g}" for d in dims) + " |")
         lines.append("")
     return lines
 
@@ -125,12 +138,18 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=ROOT / "outputs/benchmarks/speed_quality")
     parser.add_argument("--results", type=Path,
                         default=ROOT / "benchmarks/results/speed_quality.md")
+    parser.add_argument("--methods", nargs="+", default=list(METHODS))
+    parser.add_argument("--after-runs", type=Path, default=None,
+                        help="take the 'after' runs from DIR/<method>_seed<k>")
+    parser.add_argument("--skip-fits", action="store_true")
     args = parser.parse_args()
+    command = " ".join(["python benchmarks/speed_quality.py", *sys.argv[1:]])
     lines = ["# Accuracy before and after the speed work (cart-pole)", "",
-             f"`python benchmarks/speed_quality.py --before {args.before} --seeds "
-             f"{' '.join(map(str, args.seeds))}`", "", "## Whole runs", "",
-             *run_comparison(args.before.resolve(), args.out, args.seeds), "",
-             "## The same data, two fits", "", *fit_comparison(args.out, args.seeds)]
+             f"`{command}`", "", "## Whole runs", "",
+             *run_comparison(args.before.resolve(), args.out, args.seeds,
+                             tuple(args.methods), args.after_runs)]
+    if not args.skip_fits:
+        lines += ["", "## The same data, two fits", "", *fit_comparison(args.out, args.seeds)]
     args.results.parent.mkdir(parents=True, exist_ok=True)
     args.results.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
