@@ -335,3 +335,13 @@ def test_excluded_joints_leave_the_state_and_are_held_at_x0(tmp_path):
         MjcfSystem(xml_path=str(xml), exclude_joints=["nope"])
     with pytest.raises(ValueError, match="leaves no joint"):
         MjcfSystem(xml_path=str(xml), exclude_joints=["shoulder", "target_x", "target_y"])
+
+
+def test_reacher2_test_trajectories_start_where_the_arm_can_be():
+    sys = Reacher2()
+    states, actions = sys.test_trajectories(6, 20, seed=3)
+    assert torch.equal(states[0, 0], sys.x0)
+    qpos, qvel = sys.decode(states[1:, 0])
+    assert np.abs(qvel).max() <= sys.start_speed * (1 + 1e-6)
+    assert np.abs(qvel).max() > 0.3 * sys.start_speed  # spread over the range
+    assert torch.isfinite(states).all() and actions.shape == (6, 20, 2)

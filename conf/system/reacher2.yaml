@@ -7,6 +7,7 @@ system:
   frame_skip: 1
   speed_limit: 15.0            # vx, vy in [-15, 15]
   joint_speed_cap: 1000.0      # one-step states: redraw where |θ̇| would exceed it (see Reacher2)
+  start_speed: 40.0            # test trajectories start with |θ̇| <= 40 rad/s (terminal speed)
   grid_bins: [20, 20, 10, 10]  # (θ1, θ2, vx, vy)
 
 n_iter: 6

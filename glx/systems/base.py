@@ -227,20 +227,26 @@ class System(ABC):
             states.append(x)
         return torch.stack(states, dim=1)
 
+    def trajectory_starts(self, n: int, generator: torch.Generator) -> Tensor:
+        """Start states of the long-term test trajectories: states the system can be
+        in. Default: ``sample_states``, uniform in the evaluation box."""
+        return self.sample_states(n, generator)
+
     def test_trajectories(
         self, n: int, length: int, seed: int
     ) -> tuple[Tensor, Tensor]:
         """Fixed long-term test trajectories (eqs. 22-24), independent of the run seed.
 
-        The first starts at ``x0``, the others at random states of the evaluation
-        box; actions are piecewise constant, each segment 5-15 steps long with a
-        level uniform in the bounds (smooth random actions).
+        The first starts at ``x0``, the others at ``trajectory_starts`` (default:
+        random states of the evaluation box); actions are piecewise constant, each
+        segment 5-15 steps long with a level uniform in the bounds (smooth random
+        actions).
 
         Returns:
             states `n x (length+1) x d_x`, actions `n x length x d_u`.
         """
         gen = torch.Generator().manual_seed(seed)
-        starts = torch.cat([self.x0[None], self.sample_states(n - 1, gen)])
+        starts = torch.cat([self.x0[None], self.trajectory_starts(n - 1, gen)])
         actions = torch.empty(n, length, self.d_u, dtype=DTYPE)
         for i in range(n):
             t = 0

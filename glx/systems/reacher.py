@@ -41,17 +41,22 @@ class Reacher2(MujocoSystem):
     last call's share). The kept states still cover the box: half of them have
     ``|vx| > 7.5``. Most of the box lies beyond what the arm reaches from rest
     (its fingertip is no faster than about 13 m/s at 40 rad/s), as in the paper.
+    The long-term test trajectories start where the arm can be instead
+    (``trajectory_starts``): θ uniform in the box, θ̇ uniform in
+    ``±start_speed`` (default 40 rad/s, the terminal speed); a trajectory from
+    1000 rad/s would test the transient of the damping, not the learnt model.
 
     Args:
         xml_path: the arm's MJCF (default: glx's ``reacher2`` asset); two hinges.
         fingertip: the site whose velocity is ``(vx, vy)``.
         speed_limit: the box's ``vx, vy`` half-width.
         joint_speed_cap: the largest joint speed of a one-step state (see above).
+        start_speed: the joint-speed range of the test trajectories' starts.
     """
 
     def __init__(self, *, xml_path: str = "reacher2", frame_skip: int = 1,
                  fingertip: str = "fingertip", speed_limit: float = 15.0,
-                 joint_speed_cap: float = 1000.0,
+                 joint_speed_cap: float = 1000.0, start_speed: float = 40.0,
                  box_low: Sequence[float] | None = None,
                  box_high: Sequence[float] | None = None,
                  grid_dims: Sequence[str] = ("joint0", "joint1", "vx", "vy"),
@@ -69,6 +74,9 @@ class Reacher2(MujocoSystem):
         if not joint_speed_cap > 0:
             raise ValueError(f"joint_speed_cap must be > 0, got {joint_speed_cap}")
         self.joint_speed_cap = float(joint_speed_cap)
+        if not start_speed > 0:
+            raise ValueError(f"start_speed must be > 0, got {start_speed}")
+        self.start_speed = float(start_speed)
         self.redrawn_fraction = 0.0
         self.state_names = (f"cos_{names[0]}", f"cos_{names[1]}", f"sin_{names[0]}",
                             f"sin_{names[1]}", "vx", "vy")
@@ -137,3 +145,10 @@ class Reacher2(MujocoSystem):
                  "(|θ̇| > %g rad/s near the singular set)", n, 100 * self.redrawn_fraction,
                  self.joint_speed_cap)
         return self.encode(np.concatenate(kept_q)[:n], np.concatenate(kept_v)[:n])
+
+    def trajectory_starts(self, n: int, generator: torch.Generator) -> Tensor:
+        """θ uniform in the box, θ̇ uniform in ``±start_speed`` (see class)."""
+        lo, hi = self.box_low.numpy()[:2], self.box_high.numpy()[:2]
+        r = torch.rand(n, 4, generator=generator, dtype=DTYPE).numpy()
+        qpos = lo + (hi - lo) * r[:, :2]
+        return self.encode(qpos, self.start_speed * (2 * r[:, 2:] - 1))
