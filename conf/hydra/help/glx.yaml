@@ -11,7 +11,8 @@ footer: |-
   Outputs: one run dir per run, outputs/runs/<time>_<method>_<system>_seed<k>/
   (sweeps: outputs/multirun/<date>/<time>/<job>_...), holding config.yaml,
   metrics.jsonl, tb/ (TensorBoard), data.npz, model.pt and checkpoint.pt.
-  Aggregate a sweep:  python -m glx.report outputs/multirun/<date>/<time>
+  Aggregate a sweep:  python -m glx.report outputs/multirun/<date>/<time> [--out DIR]
+                      (report.md, CSVs and the paper's figures per system)
   Read a run back:    glx.load_run(run_dir) -> (system, model, config)
 
   Powered by Hydra (https://hydra.cc); `--hydra-help` lists Hydra's own options.
@@ -34,6 +35,8 @@ template: |-
     planner.restarts=8 planner.maxiter=200  L-BFGS-B planner
     resume=true hydra.run.dir=<run dir>    continue an interrupted run
     -m method=sepa,iglob seed='range(20)'  a sweep (add hydra/launcher=joblib for parallel jobs)
+    -m hydra/launcher=slurm hydra.launcher.partition=<p> ...  the sweep on a Slurm cluster
+    system.exclude_joints=[target_x]       with mjcf/dmc: leave joints out of the state
 
   == The composed config (change any value with key=value) ==
   $CONFIG
