@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+from collections import defaultdict
 from pathlib import Path
 
 from scipy.stats import spearmanr, wilcoxon
@@ -111,6 +112,29 @@ def restart_gap(groups: list[Group],
     return (statistics.median(med), statistics.median(worst), restarts) if med else None
 
 
+def target_stats(groups: list[Group]) -> dict[str, tuple[float, float, str]]:
+    """Per target-seeking method: the share of its targets (x* or x̄0) on the box's
+    boundary, the median closest distance its executed rollout came to the target
+    (in the normalised units of the reach cost), and the dimensions most often at
+    the boundary."""
+    out = {}
+    for g in groups:
+        on, dist, dims = [], [], defaultdict(int)
+        for run in g.runs:
+            for record in run.records:
+                plan = record.get("plan", {})
+                if "target_on_boundary" in plan:
+                    on.append(bool(plan["target_on_boundary"]))
+                    dist.append(float(plan["target_closest_distance"]))
+                    for d in plan.get("target_boundary_dims", []):
+                        dims[d] += 1
+        if on:
+            top = sorted(dims, key=dims.get, reverse=True)[:3]
+            out[g.runs[0].method] = (statistics.fmean(on), statistics.median(dist),
+                                     ", ".join(top))
+    return out
+
+
 def _ms(values: dict[int, float]) -> str:
     v = list(values.values())
     return f"{statistics.fmean(v):.3g} ± {statistics.stdev(v) if len(v) > 1 else 0:.2g}"
@@ -150,6 +174,17 @@ def system_section(system: str, groups: list[Group], n_iter: int) -> tuple[list[
     lines += ["", f"Exploration ratio vs one-step score over the {len(methods)} methods: "
               f"Spearman ρ = {rho:.2f} (the paper's claim predicts a negative ρ: more "
               "exploration, lower error).", ""]
+    targets = target_stats(groups)
+    if targets:
+        lines += ["Targets of the methods that steer to one (x* of eq. 10, x̄0 of eq. 17): "
+                  + "; ".join(f"{m}: {100 * on:.0f} % on the box's boundary (most often "
+                              f"{dims}), closest approach {dist:.2f} (median)"
+                              for m, (on, dist, dims) in targets.items())
+                  + "." + (" The maxima of eqs. 10 and 17 lie on the box's boundary since the "
+                           "GP's variance grows with the distance from the data: the "
+                           "target-seeking methods all steer toward far corners of the box, "
+                           "out of reach within M steps, which makes them alike."
+                           if min(on for on, _, _ in targets.values()) > 0.5 else ""), ""]
     gap = restart_gap(groups)
     if gap is not None:
         lines += [f"Info's eq. 11, solved by glx from {gap[2]} restarts "
