@@ -178,7 +178,7 @@ def system_section(system: str, groups: list[Group], n_iter: int) -> tuple[list[
     if targets:
         lines += ["Targets of the methods that steer to one (x* of eq. 10, x̄0 of eq. 17): "
                   + "; ".join(f"{m}: {100 * on:.0f} % on the box's boundary (most often "
-                              f"{dims}), closest approach {dist:.2f} (median)"
+                              f"{dims}), closest approach {dist:.2f} (median; box half-widths = 1)"
                               for m, (on, dist, dims) in targets.items())
                   + "." + (" The maxima of eqs. 10 and 17 lie on the box's boundary since the "
                            "GP's variance grows with the distance from the data: the "
