@@ -65,7 +65,9 @@ def row(out: Path, task: str) -> str:
     vel = [k for k in last if k.endswith("_dot")]
     rmse = statistics.fmean(last[k] for k in vel)
     box_rms = statistics.fmean(float(limits[k[:-4]]) / math.sqrt(3) for k in vel)
-    shown = ", ".join(f"{k} {v:g}" for k, v in limits.items())
+    values = [float(v) for v in limits.values()]
+    shown = (", ".join(f"{k} {v:g}" for k, v in limits.items()) if len(values) <= 4
+             else f"{len(values)} joints, {min(values):.3g} to {max(values):.3g}")
     return f"| `{task}` | {len(last)} | {shown} | {per_iter:.1f} | {rmse:.3g} / {box_rms:.3g} |"
 
 
@@ -77,6 +79,7 @@ def main() -> None:
     parser.add_argument("--results", type=Path,
                         default=ROOT / "benchmarks/results/suite_tasks.md")
     parser.add_argument("--readme", type=Path, default=ROOT / "README.md")
+    parser.add_argument("--note", default="", help="appended to 'one run at a time'")
     args = parser.parse_args()
     names = tasks()
     for task in names:
@@ -86,7 +89,8 @@ def main() -> None:
              *(row(args.out, t) for t in names)]
     head = (f"Measured {time.strftime('%Y-%m-%d')} on this 2-core machine with "
             f"`python benchmarks/suite_tasks.py --n-iter {args.n_iter} --method "
-            f"{args.method}`: `system=dmc` defaults, one run at a time, in-loop seconds "
+            f"{args.method}`: `system=dmc` defaults, one run at a time{args.note}, in-loop "
+            "seconds "
             f"per iteration (median over {args.n_iter} iterations), and the final "
             "one-step RMSE of the joint velocities (mean over joints) beside the RMS of "
             "the box's velocity range (limit / √3).")

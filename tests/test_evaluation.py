@@ -109,3 +109,22 @@ def test_exploration_ratio_is_exact_for_28_grid_coordinates():
     ratio = exploration_ratio(q, low, high, [10] * g)
     assert ratio == 50 / 10**28 and ratio > 0
     assert exploration_ratio(q[:, :19], low[:19], high[:19], [10] * 19) == 50 / 10**19
+
+
+def test_states_the_true_system_diverges_from_are_left_out(caplog):
+    class Fragile(CartPole):
+        def step(self, x, u):  # diverges (NaN) right of y = 10
+            out = super().step(x, u)
+            out[x[..., 0] > 10] = float("nan")
+            return out
+
+    kw = dict(n_onestep=400, longterm_steps=3, n_trajectories=3, trajectory_length=10,
+              starts_per_trajectory=4)
+    with caplog.at_level("WARNING", logger="glx"):
+        ev = Evaluator(Fragile(), **kw)
+    full = Evaluator(CartPole(), **kw)
+    kept = full.onestep_f[:, 0] <= 10
+    assert ev.dropped["onestep"] == int((~kept).sum()) > 50
+    torch.testing.assert_close(ev.onestep_true, full.onestep_true[kept])
+    assert torch.isfinite(ev.onestep_true).all() and torch.isfinite(ev.longterm_true).all()
+    assert "left out" in caplog.text

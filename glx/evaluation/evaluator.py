@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import logging
+
 import torch
 from torch import Tensor
 
 from glx.evaluation.metrics import exploration_ratio, mape, rmse
 from glx.models.base import DynamicsModel
 from glx.systems.base import System
+
+log = logging.getLogger(__name__)
 
 
 class Evaluator:
@@ -44,8 +48,11 @@ class Evaluator:
         gen = torch.Generator().manual_seed(seed)
         x = system.sample_states(n_onestep, gen)
         u = system.sample_actions(n_onestep, gen)
-        self.onestep_f, self.onestep_u = system.features(x), u
-        self.onestep_true = system.features(system.step(x, u))
+        true = system.features(system.step(x, u))
+        # a state from which the simulator diverges (NaN next state) cannot be scored
+        ok = torch.isfinite(true).all(-1)
+        self.onestep_f, self.onestep_u = system.features(x)[ok], u[ok]
+        self.onestep_true = true[ok]
         states, actions = system.test_trajectories(n_trajectories, trajectory_length, seed + 1)
         starts = torch.randint(0, trajectory_length - k + 1,
                                (n_trajectories, starts_per_trajectory), generator=gen)
@@ -55,6 +62,20 @@ class Evaluator:
         self.longterm_f0 = system.features(states[traj, starts])
         self.longterm_u = actions[traj[:, None], steps]  # S x K x d_u
         self.longterm_true = system.features(states[traj, starts + k])
+        # likewise every window of a test trajectory that reaches a diverged state
+        window = torch.stack([states[traj, starts + j] for j in range(k + 1)], 1)
+        ok_long = torch.isfinite(window).all(-1).all(-1)
+        self.longterm_f0, self.longterm_u = self.longterm_f0[ok_long], self.longterm_u[ok_long]
+        self.longterm_true = self.longterm_true[ok_long]
+        self.dropped = {"onestep": int((~ok).sum()), "longterm": int((~ok_long).sum())}
+        if any(self.dropped.values()):
+            log.warning("evaluation: %d of %d one-step samples and %d of %d long-term starts "
+                        "left out: the true system diverges there (NaN state)",
+                        self.dropped["onestep"], len(ok), self.dropped["longterm"],
+                        len(ok_long))
+        if not len(self.onestep_true) or not len(self.longterm_true):
+            raise ValueError("evaluation: the true system diverges from every evaluation "
+                             "state; narrow the box")
         self.grid_idx = [system.box_names.index(d) for d in system.grid_dims]
 
     def _named(self, values: Tensor) -> dict[str, float]:
