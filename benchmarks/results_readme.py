@@ -23,18 +23,14 @@ import statistics
 from collections import defaultdict
 from pathlib import Path
 
+from runtime import TABLE_2  # the paper's Table 2 (benchmarks/runtime.py)
 from scipy.stats import spearmanr, wilcoxon
 
-from glx.report import Group, Run, in_loop_seconds, load_sweep
+from glx.report import METHOD_ORDER, Group, Run, in_loop_seconds, load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SYSTEMS = {"cartpole": "cart-pole", "reacher2": "modified Reacher-v2",
            "reacher3": "3-link reacher"}
-TABLE_2 = {  # seconds per run; Info on the reachers: 4 iterations
-    "cartpole": {"sepa": 101, "info": 786, "glob": 179, "iglob": 140},
-    "reacher2": {"sepa": 1221, "info": 1499, "glob": 1933, "iglob": 1799},
-    "reacher3": {"sepa": 5488, "info": 3870, "glob": 7288, "iglob": 7342},
-}
 # §V: (better, worse) pairs of the paper's orderings; "≈" pairs are reported, not tested
 CLAIMS = {
     "cartpole": {"order": [("glob", "sepa"), ("iglob", "sepa"), ("sepa", "info"),
@@ -49,7 +45,6 @@ CLAIMS = {
                  "text": "Glob ≈ iGlob best, then Info, Sepa worst"},
 }
 ALPHA = 0.05
-METHODS = ("random", "sepa", "info", "glob", "iglob")
 
 
 def _seed(run: Run) -> int:
@@ -144,7 +139,7 @@ def system_section(system: str, groups: list[Group], n_iter: int) -> tuple[list[
     """(comparison.md lines, README lines) of one system."""
     one, long, expl = scores(groups, "onestep_rmse"), scores(groups, "longterm_rmse"), \
         explore(groups)
-    methods = [m for m in ("random", "sepa", "info", "glob", "iglob") if m in one]
+    methods = [m for m in METHOD_ORDER if m in one]
     k = min(len(v) for v in one.values())
     lines = [f"## {SYSTEMS.get(system, system)} ({system}, {n_iter} iterations, {k} seeds)", "",
              f"Paper (§V): {CLAIMS[system]['text']}; exploration ratios track accuracy.", "",
@@ -230,8 +225,7 @@ def time_section(sweeps: dict[str, list[Group]]) -> list[str]:
             cell = f"{statistics.fmean(t):.1f} ± {statistics.stdev(t):.1f} s"
             paper = TABLE_2[system][m]
             if m == "info" and system != "cartpole":
-                t4 = [sum(sum(x["time"].values()) for x in r.records if x["iteration"] <= 4)
-                      for r in by[m].runs]
+                t4 = [in_loop_seconds(r, up_to=4) for r in by[m].runs]
                 cell += f" ({statistics.fmean(t4):.1f} s)"
                 ratio = paper / statistics.fmean(t4)
             else:
@@ -259,7 +253,7 @@ def main() -> None:
         if len(set(methods)) != len(groups):
             raise SystemExit(f"{runs}: expected one group per method; got "
                              f"{[g.label for g in groups]}")
-        if set(methods) != set(METHODS):
+        if set(methods) != set(METHOD_ORDER):
             done = len(sweep.jobs("complete"))
             lines += [f"## {SYSTEMS[system]} ({system}): in progress, {done} runs complete "
                       f"(methods {', '.join(methods)})", ""]

@@ -2,8 +2,9 @@
 
     python benchmarks/study_todo.py RUNS_DIR METHOD 0,1,2,...   # prints e.g. "3,7"
 
-A run ``RUNS_DIR/<method>_seed<k>`` has finished when its ``metrics.jsonl``
-holds the record of the last iteration its ``config.yaml`` asks for.
+A run ``RUNS_DIR/<method>_seed<k>`` has finished when the report counts it
+complete: its ``metrics.jsonl`` holds the record of the last iteration its config
+asks for (``glx.report.job``).
 """
 
 from __future__ import annotations
@@ -11,21 +12,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from omegaconf import OmegaConf
-
-from glx.logging import read_metrics
+from glx.report import job
 
 
 def finished(run: Path) -> bool:
     """Whether the run dir ``run`` holds a complete run."""
-    metrics, config = run / "metrics.jsonl", run / "config.yaml"
-    if not (metrics.is_file() and config.is_file()):
-        return False
-    try:
-        records = read_metrics(metrics)
-    except ValueError:  # a line cut short by a kill: the run resumes and rewrites it
-        return False
-    return bool(records) and records[-1]["iteration"] >= int(OmegaConf.load(config).n_iter)
+    return job(run).status == "complete"
 
 
 def main(runs: str, method: str, seeds: str) -> str:

@@ -51,6 +51,20 @@ def flatten(record: dict[str, Any], prefix: str = "") -> dict[str, float]:
     return out
 
 
+def flatten_config(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A config tree as ``{"model.fit_starts": 3, ...}``: scalars and ``None`` as they
+    are, lists (and other values) as JSON strings."""
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            out.update(flatten_config(value, f"{prefix}{key}."))
+        elif value is None or isinstance(value, bool | int | float | str):
+            out[f"{prefix}{key}"] = value
+        else:
+            out[f"{prefix}{key}"] = json.dumps(value)
+    return out
+
+
 def config_hparams(cfg: DictConfig) -> dict[str, str | float | bool]:
     """A run's settings as TensorBoard HParams: every scalar of the resolved config.
 
@@ -63,18 +77,8 @@ def config_hparams(cfg: DictConfig) -> dict[str, str | float | bool]:
     tree = {k: resolved[k] for k in ("system_name", "seed", "n_iter", "rollout_length",
                                      "system", "model", "method", "planner")}
     tree["method"].pop("planner", None)
-    out: dict[str, str | float | bool] = {}
-
-    def walk(node: Any, prefix: str) -> None:
-        if isinstance(node, dict):
-            for k, v in node.items():
-                walk(v, f"{prefix}{k}." if isinstance(v, dict) else f"{prefix}{k}")
-        elif isinstance(node, bool | int | float | str):
-            out[prefix] = node
-        else:
-            out[prefix] = json.dumps(node)
-
-    walk(tree, "")
+    out: dict[str, str | float | bool] = {
+        k: json.dumps(v) if v is None else v for k, v in flatten_config(tree).items()}
     try:
         from hydra.core.hydra_config import HydraConfig
         out["overrides"] = " ".join(HydraConfig.get().overrides.task)

@@ -40,7 +40,7 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
-from glx.logging import PHASES, read_metrics
+from glx.logging import PHASES, flatten_config, read_metrics
 
 FAMILIES = {  # metric family -> (figure title, y label; the unit is the dimension's)
     "onestep_rmse": ("One-step prediction RMSE (eq. 20)", "RMSE"),
@@ -52,6 +52,8 @@ SCALARS = {
     "exploration_ratio": ("Exploration ratio (eq. 25)", "visited cells / all cells"),
     "entropy_sum": ("Entropy sum of each iteration's rollout (eq. 26)", "nats"),
 }
+# glx's methods in the order the report lists them (the baseline first)
+METHOD_ORDER = ("random", "sepa", "info", "glob", "iglob")
 # settings that never split a group: the seed is what a group averages over; the
 # rest change how a run is executed, not what it computes
 NOT_SETTINGS = ("seed", "resume", "progress", "torch_threads")
@@ -72,7 +74,7 @@ class Run:
     @cached_property
     def config(self) -> dict[str, Any]:
         """The settings, flattened: ``{"model.fit_starts": 3, ...}``."""
-        return _flatten(self.tree)
+        return flatten_config(self.tree)
 
     @property
     def system(self) -> str:
@@ -95,6 +97,12 @@ class Group:
     @property
     def iterations(self) -> list[int]:
         return [int(r["iteration"]) for r in self.runs[0].records]
+
+    @property
+    def samples(self) -> list[float]:
+        """The number of samples at each iteration, mean over the runs."""
+        return [statistics.fmean(r.records[k]["n_samples"] for r in self.runs)
+                for k in range(len(self.iterations))]
 
     def series(self, tag: str) -> list[list[float]]:
         """``tag`` ("onestep_rmse/theta", "exploration_ratio") per run, per iteration."""
@@ -131,17 +139,6 @@ def _std(values: Any) -> float:
     return statistics.stdev(values) if len(values) > 1 else 0.0
 
 
-def _flatten(node: Any, prefix: str = "") -> dict[str, Any]:
-    if isinstance(node, dict):
-        out: dict[str, Any] = {}
-        for k, v in node.items():
-            out.update(_flatten(v, f"{prefix}{k}."))
-        return out
-    key = prefix[:-1]
-    return {key: node if isinstance(node, bool | int | float | str) or node is None
-            else json.dumps(node)}
-
-
 def _config(run_dir: Path) -> dict[str, Any]:
     # glx's own (resolved) copy, else Hydra's, whose resolvers may need Hydra itself
     for path in (run_dir / "config.yaml", run_dir / ".hydra" / "config.yaml"):
@@ -161,7 +158,8 @@ def _error(run_dir: Path) -> str | None:
     return errors[-1][:300] if errors else None
 
 
-def _job(run_dir: Path) -> Run:
+def job(run_dir: Path) -> Run:
+    """The job in ``run_dir``: its config, records and status (see the module)."""
     config = _config(run_dir)
     try:
         records = read_metrics(run_dir / "metrics.jsonl") if (
@@ -210,9 +208,9 @@ def _group(runs: list[Run]) -> list[Group]:
         named = {k: s.get(k) for k in shown}
         label = _label(r.method, named)
         groups.setdefault(label, Group(r.system, label, named)).runs.append(r)
-    order = ["random", "sepa", "info", "glob", "iglob"]
     return sorted(groups.values(), key=lambda g: (
-        order.index(g.runs[0].method) if g.runs[0].method in order else len(order), g.label))
+        METHOD_ORDER.index(g.runs[0].method) if g.runs[0].method in METHOD_ORDER
+        else len(METHOD_ORDER), g.label))
 
 
 def _dims_and_units(runs: list[Run]) -> tuple[list[str], dict[str, str]]:
@@ -233,7 +231,7 @@ def load_sweep(root: str | Path) -> Sweep:
     root = Path(root)
     dirs = {p.parent.parent if p.parent.name == ".hydra" else p.parent
             for p in root.rglob("config.yaml")}
-    runs = [_job(d) for d in sorted(dirs)]
+    runs = [job(d) for d in sorted(dirs)]
     groups, dims, units = {}, {}, {}
     for system in sorted({r.system for r in runs if r.status == "complete"}):
         done = [r for r in runs if r.status == "complete" and r.system == system]
@@ -247,9 +245,11 @@ def _cell(mean: float, std: float) -> str:
     return f"{mean:.4g} ± {std:.2g}"
 
 
-def in_loop_seconds(run: Run) -> float:
-    """A run's in-loop time: its fit, plan, execute and evaluate phases, summed."""
-    return sum(float(r["time"].get(p, 0.0)) for r in run.records for p in PHASES)
+def in_loop_seconds(run: Run, up_to: int | None = None) -> float:
+    """A run's in-loop time: its fit, plan, execute and evaluate phases, summed (over
+    the iterations up to ``up_to``; default all)."""
+    return sum(float(r["time"].get(p, 0.0)) for r in run.records for p in PHASES
+               if up_to is None or r["iteration"] <= up_to)
 
 
 def final_table(groups: list[Group], family: str, dims: list[str]) -> list[str]:
@@ -261,7 +261,7 @@ def final_table(groups: list[Group], family: str, dims: list[str]) -> list[str]:
         for d in dims:
             m, s = g.mean_std(f"{family}/{d}")
             cells.append(_cell(m[-1], s[-1]))
-        n = statistics.fmean(r.records[-1]["n_samples"] for r in g.runs)
+        n = g.samples[-1]
         rows.append(f"| {g.label} | {len(g.runs)} | {g.iterations[-1]} ({n:.0f}) | "
                     + " | ".join(cells) + " |")
     return rows
@@ -316,8 +316,7 @@ def _write_csvs(groups: list[Group], dims: list[str], out: Path) -> None:
         curves.writerow(["group", "seeds", "iteration", "n_samples", "metric", "dimension",
                          "mean", "std"])
         for g in groups:
-            n = [statistics.fmean(r.records[i]["n_samples"] for r in g.runs)
-                 for i in range(len(g.iterations))]
+            n = g.samples
             for family, d in tags:
                 mean, std = g.mean_std(f"{family}/{d}" if d else family)
                 final.writerow([g.label, len(g.runs), g.iterations[-1], n[-1], family, d,
@@ -365,8 +364,7 @@ def plot(groups: list[Group], dims: list[str], units: dict[str, str], out: Path,
         for ax, (tag, dim) in zip(axes.flat, tags, strict=False):
             means = []
             for i, g in enumerate(groups):
-                x = [statistics.fmean(r.records[k]["n_samples"] for r in g.runs)
-                     for k in range(len(g.iterations))]
+                x = g.samples
                 mean, std = g.mean_std(tag)
                 means += mean
                 line, = ax.plot(x, mean, marker="o", ms=3, lw=1.4, label=g.label,
@@ -381,8 +379,7 @@ def plot(groups: list[Group], dims: list[str], units: dict[str, str], out: Path,
                     ax.set_yscale("log")
                     ax.set_ylim(bottom=min(positive) / 2)
             g0 = groups[0]
-            xs = [statistics.fmean(r.records[k]["n_samples"] for r in g0.runs)
-                  for k in range(len(g0.iterations))]
+            xs = g0.samples
             ax.set_xticks(xs, [f"{x:.0f}" for x in xs])
             top = ax.secondary_xaxis("top")
             top.set_xticks(xs, [str(i) for i in g0.iterations])
