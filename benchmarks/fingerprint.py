@@ -1,0 +1,121 @@
+"""Do two checkouts compute the same numbers? Fingerprints of a fixed set of short runs.
+
+    python benchmarks/fingerprint.py --out /tmp/fp-after  --write after.json
+    python benchmarks/fingerprint.py --compare before.json after.json
+
+Runs each case of ``CASES`` with ``python -m glx`` (this checkout, or ``--repo``),
+then fingerprints it: every record of ``metrics.jsonl`` without what measures the
+machine (phase times, planner run times, ``wall_s``, ``peak_rss_mb``) and a SHA-256 of
+each array of ``data.npz``. ``--compare`` names every case and key that differ, so a
+restructuring can show that it left the numbers bit for bit as they were.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+#: name -> overrides; every system, every method, the model options
+CASES: dict[str, list[str]] = {
+    **{f"cartpole_{m}": [f"method={m}", "n_iter=2"]
+       for m in ("random", "sepa", "info", "glob", "iglob")},
+    "cartpole_iglob_delta": ["method=iglob", "n_iter=2", "model.target=delta"],
+    "cartpole_sepa_drop": ["method=sepa", "n_iter=1", "model.drop_invariant=true"],
+    "cartpole_glob_botorch": ["method=glob", "n_iter=1", "model.fitter=botorch"],
+    "reacher2_iglob": ["system=reacher2", "method=iglob", "n_iter=1"],
+    "reacher2_info": ["system=reacher2", "method=info", "n_iter=1"],
+    "reacher3_glob": ["system=reacher3", "method=glob", "n_iter=1"],
+    "reacher3_sepa": ["system=reacher3", "method=sepa", "n_iter=1"],
+    "dmc_pendulum_iglob": ["system=dmc", "system.task=pendulum/swingup", "method=iglob",
+                           "n_iter=1"],
+}
+MACHINE = ("time", "wall_s", "peak_rss_mb")
+
+
+def _strip(value: Any) -> Any:
+    """A record without the values that measure the machine (any key ending in time)."""
+    if isinstance(value, dict):
+        return {k: _strip(v) for k, v in value.items()
+                if k not in MACHINE and not k.endswith("/time") and k != "runtime"}
+    if isinstance(value, list):
+        return [_strip(v) for v in value]
+    return value
+
+
+def fingerprint(run_dir: Path) -> dict[str, Any]:
+    """The run's records (machine values left out) and the SHA-256 of its data arrays."""
+    lines = (run_dir / "metrics.jsonl").read_text().splitlines()
+    records = [_strip(json.loads(line)) for line in lines if line.strip()]
+    with np.load(run_dir / "data.npz") as npz:
+        data = {k: hashlib.sha256(np.ascontiguousarray(npz[k]).tobytes()).hexdigest()
+                for k in sorted(npz.files)}
+    return {"records": records, "data": data}
+
+
+def run_cases(repo: Path, out: Path, names: list[str]) -> dict[str, Any]:
+    env = {**os.environ, "MUJOCO_GL": "disable", "PYTHONPATH": str(repo)}
+    result = {}
+    for name in names:
+        run_dir = out / name
+        if not (run_dir / "metrics.jsonl").is_file():
+            cmd = [sys.executable, "-m", "glx", *CASES[name], "seed=0", "progress=false",
+                   f"hydra.run.dir={run_dir}"]
+            proc = subprocess.run(cmd, cwd=out, env=env, capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise RuntimeError(f"{name}: {' '.join(cmd)} failed:\n{proc.stderr[-3000:]}")
+        result[name] = fingerprint(run_dir)
+        print(f"{name}: {len(result[name]['records'])} records", flush=True)
+    return result
+
+
+def _diff(a: Any, b: Any, path: str, out: list[str]) -> None:
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in sorted(set(a) | set(b)):
+            _diff(a.get(k, "<missing>"), b.get(k, "<missing>"), f"{path}/{k}", out)
+    elif isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _diff(x, y, f"{path}[{i}]", out)
+    elif a != b:
+        out.append(f"{path}: {a!r} != {b!r}"[:300])
+
+
+def compare(before: dict[str, Any], after: dict[str, Any]) -> list[str]:
+    """Every difference between two fingerprint files, as ``case/key: a != b`` lines."""
+    out: list[str] = []
+    for name in sorted(set(before) & set(after)):
+        _diff(before[name], after[name], name, out)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repo", type=Path, default=ROOT, help="the checkout to run")
+    parser.add_argument("--out", type=Path, help="run dirs (reused where complete)")
+    parser.add_argument("--write", type=Path, help="write the fingerprints here (JSON)")
+    parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
+    parser.add_argument("--compare", nargs=2, type=Path, metavar=("BEFORE", "AFTER"))
+    args = parser.parse_args()
+    if args.compare:
+        a, b = (json.loads(p.read_text()) for p in args.compare)
+        diffs = compare(a, b)
+        print("\n".join(diffs) if diffs else
+              f"identical: {len(set(a) & set(b))} cases, every record and data array")
+        sys.exit(1 if diffs else 0)
+    if args.out is None or args.write is None:
+        parser.error("--out and --write are needed to run the cases")
+    args.out.mkdir(parents=True, exist_ok=True)
+    result = run_cases(args.repo.resolve(), args.out.resolve(), args.cases)
+    args.write.write_text(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()
