@@ -26,7 +26,8 @@ from pathlib import Path
 from runtime import TABLE_2  # the paper's Table 2 (benchmarks/runtime.py)
 from scipy.stats import spearmanr, wilcoxon
 
-from glx.report import METHOD_ORDER, Group, Run, in_loop_seconds, load_sweep
+from glx.methods.catalog import method_names
+from glx.report import Group, in_loop_seconds, load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SYSTEMS = {"cartpole": "cart-pole", "reacher2": "modified Reacher-v2",
@@ -47,23 +48,22 @@ CLAIMS = {
 ALPHA = 0.05
 
 
-def _seed(run: Run) -> int:
-    return int(run.config["seed"])
+METHOD_ORDER = method_names()
 
 
 def scores(groups: list[Group], family: str) -> dict[str, dict[int, float]]:
     """``{method: {seed: score}}``, the accuracy score of the module docstring."""
-    by_method = {g.runs[0].method: g for g in groups}
-    dims = list(groups[0].runs[0].records[-1][family])
-    base = {d: statistics.fmean(r.records[-1][family][d] for r in by_method["random"].runs)
+    by_method = {g.method: g for g in groups}
+    dims = list(getattr(groups[0].runs[0].records[-1], family))
+    base = {d: statistics.fmean(by_method["random"].final(f"{family}/{d}").values())
             for d in dims}
-    return {m: {_seed(r): statistics.fmean(r.records[-1][family][d] / base[d] for d in dims)
-                for r in g.runs} for m, g in by_method.items()}
+    finals = {m: {d: g.final(f"{family}/{d}") for d in dims} for m, g in by_method.items()}
+    return {m: {s: statistics.fmean(finals[m][d][s] / base[d] for d in dims)
+                for s in finals[m][dims[0]]} for m in by_method}
 
 
 def explore(groups: list[Group]) -> dict[str, dict[int, float]]:
-    return {g.runs[0].method: {_seed(r): r.records[-1]["exploration_ratio"] for r in g.runs}
-            for g in groups}
+    return {g.method: g.final("exploration_ratio") for g in groups}
 
 
 def paired(better: dict[int, float], worse: dict[int, float], lower_is_better: bool = True
@@ -92,13 +92,13 @@ def restart_gap(groups: list[Group],
     """How much worse than the best restart the median and worst restarts of
     ``method``'s planning problem (Info: eq. 11) end, relative, median over all
     iterations and seeds: what one start would lose (the paper used one)."""
-    by = {g.runs[0].method: g for g in groups}
+    by = {g.method: g for g in groups}
     if method not in by:
         return None
     med, worst = [], []
     for run in by[method].runs:
         for record in run.records:
-            fvals = record.get("plan", {}).get("trajectory/fvals")
+            fvals = (record.plan or {}).get("trajectory/fvals")
             if fvals and min(fvals) != 0:
                 best = min(fvals)
                 med.append((statistics.median(fvals) - best) / abs(best))
@@ -117,7 +117,7 @@ def target_stats(groups: list[Group]) -> dict[str, tuple[float, float, str]]:
         on, dist, dims = [], [], defaultdict(int)
         for run in g.runs:
             for record in run.records:
-                plan = record.get("plan", {})
+                plan = record.plan or {}
                 if "target_on_boundary" in plan:
                     on.append(bool(plan["target_on_boundary"]))
                     dist.append(float(plan["target_closest_distance"]))
@@ -125,7 +125,7 @@ def target_stats(groups: list[Group]) -> dict[str, tuple[float, float, str]]:
                         dims[d] += 1
         if on:
             top = sorted(dims, key=dims.get, reverse=True)[:3]
-            out[g.runs[0].method] = (statistics.fmean(on), statistics.median(dist),
+            out[g.method] = (statistics.fmean(on), statistics.median(dist),
                                      ", ".join(top))
     return out
 
@@ -216,7 +216,7 @@ def time_section(sweeps: dict[str, list[Group]]) -> list[str]:
              "|---|---|---|---|---|"]
     for system, groups in sweeps.items():
         cells = []
-        by = {g.runs[0].method: g for g in groups}
+        by = {g.method: g for g in groups}
         for m in ("sepa", "info", "glob", "iglob"):
             if m not in by:
                 cells.append("-")
@@ -249,7 +249,7 @@ def main() -> None:
         if system not in sweep.groups:
             continue
         groups = sweep.groups[system]
-        methods = [g.runs[0].method for g in groups]
+        methods = [g.method for g in groups]
         if len(set(methods)) != len(groups):
             raise SystemExit(f"{runs}: expected one group per method; got "
                              f"{[g.label for g in groups]}")

@@ -34,6 +34,8 @@ import sys
 import time
 from pathlib import Path
 
+from glx.outputs import PHASES, RunDir, is_complete
+
 ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault("MUJOCO_GL", "disable")
 
@@ -44,8 +46,7 @@ TABLE_2 = {
     "reacher3": {"sepa": 5488, "glob": 7288, "iglob": 7342, "info": 3870},
 }
 INFO_4_ONLY = {"reacher2", "reacher3"}  # the paper's Info figure covers 4 iterations
-N_ITER = {"cartpole": 4, "reacher2": 6, "reacher3": 7}
-METHODS = ("sepa", "info", "glob", "iglob")
+METHODS = tuple(TABLE_2["cartpole"])  # the methods of Table 2
 BEFORE = [
     "Before the speed work (glx at commit d37577a, measured on this machine on "
     "2026-12-13, one run at a time, median of 2 seeds): cart-pole Sepa 27.3 s, Glob "
@@ -61,17 +62,10 @@ BEYOND = [
 ]
 
 
-def _records(run_dir: Path) -> list[dict]:
-    path = run_dir / "metrics.jsonl"
-    if not path.exists():
-        return []
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-
-
 def run_cell(out: Path, system: str, method: str, seed: int) -> Path:
     """One run as its own process, unless its dir already holds every iteration."""
     run_dir = out / f"{system}_{method}_seed{seed}"
-    if len(_records(run_dir)) >= N_ITER[system] and (run_dir / "bench.json").exists():
+    if is_complete(run_dir) and (run_dir / "bench.json").exists():
         return run_dir
     cmd = [sys.executable, "-m", "glx", f"system={system}", f"method={method}",
            f"seed={seed}", "progress=false", f"hydra.run.dir={run_dir}"]
@@ -96,28 +90,27 @@ def cell_rows(out: Path, seeds: list[int], systems: list[str]) -> list[str]:
             "|" + "---|" * 16]
     for system in systems:
         for method in METHODS:
-            runs = [(_records(out / f"{system}_{method}_seed{s}"),
-                     out / f"{system}_{method}_seed{s}" / "bench.json") for s in seeds]
-            runs = [(r, json.loads(b.read_text())) for r, b in runs if r and b.exists()]
+            dirs = [RunDir(out / f"{system}_{method}_seed{s}") for s in seeds]
+            runs = [(d.records(), json.loads((d / "bench.json").read_text())) for d in dirs
+                    if d.is_complete() and (d / "bench.json").exists()]
             if not runs:
                 continue
-            loop = [sum(sum(x["time"].values()) for x in r) for r, _ in runs]
-            first4 = [sum(sum(x["time"].values()) for x in r[:4]) for r, _ in runs]
-            phase = {k: _median([sum(x["time"][k] for x in r) for r, _ in runs])
-                     for k in ("fit", "plan", "execute", "evaluate")}
-            rss = max(x["peak_rss_mb"] for r, _ in runs for x in r)
+            loop = [sum(x.in_loop_seconds for x in r) for r, _ in runs]
+            first4 = [sum(x.in_loop_seconds for x in r[:4]) for r, _ in runs]
+            phase = {k: _median([sum(x.time[k] for x in r) for r, _ in runs]) for k in PHASES}
+            rss = max(x.peak_rss_mb for r, _ in runs for x in r)
             paper = TABLE_2[system][method]
             compared = first4 if (method == "info" and system in INFO_4_ONLY) else loop
             ratio = paper / _median(compared)
             final = [r[-1] for r, _ in runs]
-            rmse = _median([statistics.fmean(f["onestep_rmse"].values()) for f in final])
+            rmse = _median([statistics.fmean(f.onestep_rmse.values()) for f in final])
             rows.append(
                 f"| {system} | {method} | {len(runs)} | {_median(loop):.1f} | "
                 f"{_median(first4):.1f} | {_median([b['wall_s'] for _, b in runs]):.1f} | "
                 f"{phase['fit']:.1f} | {phase['plan']:.1f} | {phase['execute']:.2f} | "
                 f"{phase['evaluate']:.2f} | {rss:.0f} | {paper} | {ratio:.0f}× | "
                 f"{paper / 20:.1f} {'✓' if _median(compared) <= paper / 20 else '✗'} | "
-                f"{_median([f['exploration_ratio'] for f in final]):.3g} | {rmse:.3g} |")
+                f"{_median([f.exploration_ratio for f in final]):.3g} | {rmse:.3g} |")
     return rows
 
 
@@ -141,12 +134,11 @@ def inner_loop(n_points: int = 488, horizon: int = 61, restarts: int = 8,
     """Objective + gradient evaluations per second of the largest paper-size problem."""
     import torch
 
+    import glx
     from glx.build import build
     from glx.planning.objectives import reach_cost, trajectory_entropy
-    sys.path.insert(0, str(ROOT / "tests"))
-    from conftest import compose_cfg
 
-    cfg = compose_cfg(["system=reacher3"], shrink=False)
+    cfg = glx.compose(["system=reacher3"])
     system, model, method, _ = build(cfg)
     gen = torch.Generator().manual_seed(0)
     actions = system.sample_actions(n_points, gen)
@@ -165,7 +157,7 @@ def inner_loop(n_points: int = 488, horizon: int = 61, restarts: int = 8,
         x = u.clone().requires_grad_(True)
         reach_cost(model, f0, x, target, *weights).sum().backward()
 
-    m, n, d = model.d_f, n_points, model.input_idx.numel()
+    m, n, d = model.d_f, n_points, system.d_f + system.d_u - len(model.ignored_inputs)
     # FLOPs per step and restart: kernel m*N*(2D), mean m*2N, variance m*2N^2 (forward);
     # backward: m*2N^2 (variance) + m*N*(2D) + small; reach cost has no N^2 terms
     flops = {"entropy": horizon * restarts * m * (4 * n * n + 4 * n * d + 4 * n),
@@ -195,11 +187,10 @@ def scaling(sizes: list[int]) -> list[str]:
 
     import torch
 
+    import glx
     from glx.build import build
-    sys.path.insert(0, str(ROOT / "tests"))
-    from conftest import compose_cfg
 
-    cfg = compose_cfg(["system=reacher3", "method=iglob"], shrink=False)
+    cfg = glx.compose(["system=reacher3", "method=iglob"])
     system, model, method, _ = build(cfg)
     gen = torch.Generator().manual_seed(1)
     biggest = max(sizes)

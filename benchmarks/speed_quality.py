@@ -21,7 +21,6 @@ the paired differences then carry a two-sided Wilcoxon signed-rank p per dimensi
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import subprocess
@@ -29,19 +28,22 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from runtime import TABLE_2  # the paper's Table 2 (benchmarks/runtime.py)
+
+from glx.outputs import RunDir, is_complete
+
 ROOT = Path(__file__).resolve().parents[1]
-METHODS = ("sepa", "info", "glob", "iglob")
+METHODS = tuple(TABLE_2["cartpole"])  # every method of Table 2
 os.environ.setdefault("MUJOCO_GL", "disable")
 
 
-def _records(run_dir: Path) -> list[dict]:
-    path = run_dir / "metrics.jsonl"
-    return ([json.loads(x) for x in path.read_text().splitlines() if x.strip()]
-            if path.exists() else [])
+def _finals(run_dir: Path, family: str) -> dict[str, float]:
+    """The final record's ``family`` values of a complete run."""
+    return getattr(RunDir(run_dir).records()[-1], family)
 
 
 def _run(repo: Path, run_dir: Path, method: str, seed: int) -> Path:
-    if len(_records(run_dir)) >= 4:
+    if is_complete(run_dir):
         return run_dir
     env = {**os.environ, "PYTHONPATH": str(repo), "MUJOCO_GL": "disable"}
     cmd = [sys.executable, "-m", "glx", f"method={method}", f"seed={seed}", "progress=false",
@@ -71,13 +73,13 @@ def run_comparison(before: Path, out: Path, seeds: list[int],
         list(pool.map(lambda j: _run(*j), jobs))
     lines = []
     for family in ("onestep_rmse", "longterm_rmse"):
-        dims = list(_records(dirs["after"] / f"{methods[0]}_seed{seeds[0]}")[-1][family])
+        dims = list(_finals(dirs["after"] / f"{methods[0]}_seed{seeds[0]}", family))
         lines += [f"### final {family.replace('_', ' ')} (iteration 4, 205 samples), "
                   f"mean ± std over {len(seeds)} seeds", "",
                   "| method | code | " + " | ".join(dims) + " |",
                   "|---|---|" + "---|" * len(dims)]
         for m in methods:
-            finals = {tag: [_records(dirs[tag] / f"{m}_seed{s}")[-1][family] for s in seeds]
+            finals = {tag: [_finals(dirs[tag] / f"{m}_seed{s}", family) for s in seeds]
                       for tag in ("before", "after")}
             for tag in ("before", "after"):
                 cells = [_mean_std([f[d] for f in finals[tag]]) for d in dims]
@@ -98,9 +100,7 @@ def fit_comparison(out: Path, seeds: list[int]) -> list[str]:
 
     import torch
 
-    sys.path.insert(0, str(ROOT / "tests"))
-    from conftest import compose_cfg
-
+    import glx
     from glx.build import build
     from glx.data import Transitions
 
@@ -114,8 +114,7 @@ def fit_comparison(out: Path, seeds: list[int]) -> list[str]:
             data = Transitions.load(out / "before" / f"{m}_seed{s}" / "data.npz")
             row = {}
             for fitter in ("botorch", "batched"):
-                system, model, _, ev = build(compose_cfg([f"model.fitter={fitter}"],
-                                                         shrink=False))
+                system, model, _, ev = build(glx.compose([f"model.fitter={fitter}"]))
                 t = time.perf_counter()
                 report = model.fit(system.features(data.x), data.u,
                                    system.features(data.x_next))

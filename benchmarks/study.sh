@@ -18,7 +18,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export MUJOCO_GL=disable OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 if [[ $# -eq 0 ]]; then set -- cartpole reacher2 reacher3; fi
-methods=(random sepa info glob iglob)
+methods=($(python -m glx.methods.catalog | tr , " "))   # every method of conf/method/
 range=${SEEDS:-0-19}
 seeds=$(seq -s, "${range%-*}" "${range#*-}")
 

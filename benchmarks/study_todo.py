@@ -2,9 +2,8 @@
 
     python benchmarks/study_todo.py RUNS_DIR METHOD 0,1,2,...   # prints e.g. "3,7"
 
-A run ``RUNS_DIR/<method>_seed<k>`` has finished when the report counts it
-complete: its ``metrics.jsonl`` holds the record of the last iteration its config
-asks for (``glx.report.job``).
+A run ``RUNS_DIR/<method>_seed<k>`` has finished when its ``metrics.jsonl`` holds
+the record of the last iteration its config asks for (``glx.outputs.is_complete``).
 """
 
 from __future__ import annotations
@@ -12,17 +11,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from glx.report import job
-
-
-def finished(run: Path) -> bool:
-    """Whether the run dir ``run`` holds a complete run."""
-    return job(run).status == "complete"
+from glx.outputs import is_complete
 
 
 def main(runs: str, method: str, seeds: str) -> str:
     return ",".join(s for s in seeds.split(",")
-                    if not finished(Path(runs) / f"{method}_seed{s}"))
+                    if not is_complete(Path(runs) / f"{method}_seed{s}"))
 
 
 if __name__ == "__main__":

@@ -24,13 +24,9 @@ import sys
 import time
 from pathlib import Path
 
-from omegaconf import OmegaConf
+from glx.outputs import RunDir, is_complete
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
-from study_todo import finished  # noqa: E402
-
-from glx.logging import read_metrics  # noqa: E402
 
 
 def tasks() -> list[str]:
@@ -41,7 +37,7 @@ def tasks() -> list[str]:
 
 def run_task(out: Path, task: str, method: str, n_iter: int) -> None:
     run_dir = out / task.replace("/", "_")
-    if finished(run_dir):
+    if is_complete(run_dir):
         return
     env = {**os.environ, "MUJOCO_GL": "disable", "OMP_NUM_THREADS": "1"}
     start = time.perf_counter()
@@ -55,13 +51,13 @@ def run_task(out: Path, task: str, method: str, n_iter: int) -> None:
 
 def row(out: Path, task: str) -> str:
     run_dir = out / task.replace("/", "_")
-    if not finished(run_dir):
+    if not is_complete(run_dir):
         return f"| `{task}` | - | - | failed or not run | - |"
-    cfg = OmegaConf.load(run_dir / "config.yaml")
-    records = read_metrics(run_dir / "metrics.jsonl")
-    per_iter = statistics.median(sum(r["time"].values()) for r in records)
-    limits = cfg.system.velocity_limit
-    last = records[-1]["onestep_rmse"]
+    run = RunDir(run_dir)
+    records = run.records()
+    per_iter = statistics.median(r.in_loop_seconds for r in records)
+    limits = run.config()["system"]["velocity_limit"]
+    last = records[-1].onestep_rmse
     vel = [k for k in last if k.endswith("_dot")]
     rmse = statistics.fmean(last[k] for k in vel)
     box_rms = statistics.fmean(float(limits[k[:-4]]) / math.sqrt(3) for k in vel)

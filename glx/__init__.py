@@ -1,6 +1,7 @@
 """glx: actively learning GP models of dynamical systems (Tang et al., 2022).
 
-``glx.load_run(run_dir)`` reads a finished run back (see ``glx.rundir``); the
+``glx.compose(overrides)`` builds the config ``python -m glx`` would run,
+``glx.load_run(run_dir)`` reads a finished run back (see ``glx.outputs``); the
 packages ``glx.systems``, ``glx.models``, ``glx.planning``, ``glx.methods`` and
 ``glx.evaluation`` hold the components, ``glx.run`` the loop.
 """
@@ -9,13 +10,14 @@ from glx.config import register as _register_schema
 
 _register_schema()
 
-__all__ = ["load_run"]
+__all__ = ["compose", "load_run"]
+_API = {"compose": "glx.api", "load_run": "glx.outputs"}
 
 
 def __getattr__(name: str):
     # imported on first use: `import glx` stays light for the command line
-    if name == "load_run":
-        from glx.rundir import load_run
+    if name in _API:
+        import importlib
 
-        return load_run
+        return getattr(importlib.import_module(_API[name]), name)
     raise AttributeError(f"module 'glx' has no attribute {name!r}")

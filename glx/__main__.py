@@ -19,8 +19,8 @@ def main(cfg: DictConfig) -> None:
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
-    from glx import rundir
     from glx.errors import RunInterrupted, UsageError
+    from glx.outputs import RunDescription, RunDir
     from glx.run import run
 
     hydra_cfg = HydraConfig.get()
@@ -28,18 +28,20 @@ def main(cfg: DictConfig) -> None:
     if OmegaConf.select(cfg, "system.task", default=None) == "list":  # system=dmc
         from glx.systems.dmc import supported_tasks
 
-        rundir.remove_unused(out)
+        RunDir(out).remove_if_unused()
         print("\n".join(supported_tasks()))
         return
     try:
         run(cfg, out)
     except UsageError as err:
         if hydra_cfg.mode == RunMode.MULTIRUN:
-            # the job's log names the error (glx.report lists it); Hydra reports
-            # the failed job after the others have run
+            # the job's run.json and log name the error (glx.report lists it); Hydra
+            # reports the failed job after the others have run
             logging.getLogger("glx").error("glx: error: %s", err)
+            if RunDir(out).description() is None:
+                RunDir(out).write_description(RunDescription.refused(f"glx: error: {err}"))
             raise
-        rundir.remove_unused(out)  # a refused run leaves no run dir behind
+        RunDir(out).remove_if_unused()  # a refused run leaves no run dir behind
         print(f"glx: error: {err}", file=sys.stderr)
         sys.exit(2)
     except RunInterrupted as err:

@@ -8,12 +8,15 @@ constructor, before any work starts.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, OmegaConf
+
+from glx.outputs import CHECKPOINT, HYDRA
 
 
 @dataclass
@@ -30,23 +33,19 @@ class EvaluationConfig:
 
 
 @dataclass
-class Horizon:
-    """One method's entry of Table 1: ``M`` (steering steps) and/or ``T`` (exploration)."""
-
-    M: int | None = None
-    T: int | None = None
-
-
-@dataclass
 class GlxConfig:
-    """A run: the four component groups, Table 1's horizons and the loop settings."""
+    """A run: the four component groups and the loop settings.
+
+    A method's horizons (Table 1) are its own keys (``method.M``, ``method.T``): the
+    method's file holds the values for systems of 41 samples per iteration, and
+    ``conf/horizons/<method>_<system>.yaml`` those that differ on one system.
+    """
 
     system: Any = MISSING
     system_name: str = MISSING  # set by each conf/system/ file; names it in logs and reports
     model: Any = MISSING
     method: Any = MISSING
     planner: Any = MISSING
-    horizons: dict[str, Horizon] = field(default_factory=dict)
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
     seed: int = MISSING
     n_iter: int = MISSING
@@ -57,6 +56,20 @@ class GlxConfig:
     torch_threads: int | None = MISSING
 
 
+def flatten_config(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A config tree as ``{"model.fit_starts": 3, ...}``: scalars and ``None`` as they
+    are, lists (and other values) as JSON strings."""
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            out.update(flatten_config(value, f"{prefix}{key}."))
+        elif value is None or isinstance(value, bool | int | float | str):
+            out[f"{prefix}{key}"] = value
+        else:
+            out[f"{prefix}{key}"] = json.dumps(value)
+    return out
+
+
 def hydra_subdir(output_dir: str, resume: Any) -> str | None:
     """Where Hydra writes this launch's ``.hydra/`` files (``hydra.output_subdir``).
 
@@ -65,10 +78,27 @@ def hydra_subdir(output_dir: str, resume: Any) -> str | None:
     (and a refused resume changes nothing); any other launch writes ``.hydra``.
     """
     out = Path(output_dir)
-    if resume in (True, "auto") and ((out / ".hydra" / "config.yaml").is_file()
-                                     or (out / "checkpoint.pt").is_file()):
+    if resume in (True, "auto") and ((out / HYDRA / "config.yaml").is_file()
+                                     or (out / CHECKPOINT).is_file()):
         return None
     return ".hydra"
+
+
+def group_options(group: str) -> list[str]:
+    """The options of a config group (``system``, ``method``, ...): its files in
+    ``conf/<group>/``, sorted by name."""
+    from importlib.resources import files
+
+    folder = files("glx.conf") / group
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def group_file(group: str, option: str) -> dict[str, Any]:
+    """The content of ``conf/<group>/<option>.yaml`` as a plain dict (unresolved)."""
+    from importlib.resources import files
+
+    text = (files("glx.conf") / group / f"{option}.yaml").read_text()
+    return OmegaConf.to_container(OmegaConf.create(text), resolve=False)
 
 
 def register() -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import logging
 import time
 from pathlib import Path
@@ -9,35 +10,49 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 from tqdm import tqdm
 
-from glx import rundir
 from glx.build import build
 from glx.data import Transitions, finite_prefix
-from glx.errors import RunInterrupted, Stop, stop_on_signals
+from glx.errors import RunInterrupted
 from glx.evaluation import Evaluator, entropy_sum, planned_entropy_sum, target_info
 from glx.evaluation.diagnostics import fit_record
-from glx.io import atomic_write
-from glx.logging import PHASES, RunLogger, config_hparams, peak_rss_mb, phase_timer
 from glx.methods.base import Method, propose_or_fall_back
 from glx.models.base import DynamicsModel
+from glx.outputs import (
+    CHECKPOINT,
+    DATA,
+    MODEL,
+    PHASES,
+    Record,
+    RunDescription,
+    RunDir,
+    hydra_output_dir,
+    load_checkpoint,
+    save_checkpoint,
+)
+from glx.resume import check_resume, resume_mode
+from glx.runlog import RunLogger, config_hparams, peak_rss_mb, phase_timer
+from glx.signals import Stop, stop_on_signals
 from glx.systems.base import System
 
 log = logging.getLogger(__name__)
 
 
-def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str, Any]]:
+def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[Record]:
     """Run one active-learning experiment; return the per-iteration records.
 
     Everything is checked before the run dir is touched (a refused run writes
-    nothing); then the run writes its files (``glx.rundir``) under ``output_dir``
+    nothing); then the run writes its files (``glx.outputs``) under ``output_dir``
     (default: the Hydra run dir). ``resume=true|auto`` continues a checkpoint.
     SIGINT/SIGTERM end it after saving what it collected (``RunInterrupted``).
+    ``cfg`` itself is left as it was: the run works on a copy.
     """
     start_time = time.perf_counter()
-    out = Path(output_dir) if output_dir is not None else rundir.hydra_output_dir()
-    rundir.resume_mode(cfg.resume)  # a bad value is refused before the build
+    cfg = copy.deepcopy(cfg)
+    out = RunDir(output_dir if output_dir is not None else hydra_output_dir())
+    resume_mode(cfg.resume)  # a bad value is refused before the build
     torch.manual_seed(int(cfg.seed))
     np.random.seed(int(cfg.seed) % 2**32)
     if cfg.get("torch_threads"):
@@ -47,41 +62,51 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[dict[str,
     # so config.yaml records it and a resumed launch compares equal
     for key, value in system.resolved_settings().items():
         cfg.system[key] = value
-    resuming = rundir.check_resume(out, cfg)
-    ckpt = rundir.load_checkpoint(out / rundir.CHECKPOINT) if resuming else None
-    out.mkdir(parents=True, exist_ok=True)
-    log.info("run dir: %s (%s, %s, seed %d)", out, cfg.system_name,
-             cfg.method._target_.rsplit(".", 1)[-1], int(cfg.seed))
-    atomic_write(out / rundir.CONFIG, lambda fh: OmegaConf.save(cfg, fh, resolve=True), "w")
+    resuming = check_resume(out, cfg)
+    ckpt = load_checkpoint(out) if resuming else None
+    out.path.mkdir(parents=True, exist_ok=True)
+    log.info("run dir: %s (%s, %s, seed %d)", out.path, cfg.system_name, method.label,
+             int(cfg.seed))
+    out.write_config(cfg)
+    description = RunDescription.of(system, method, cfg.system_name, int(cfg.n_iter))
+    out.write_description(description)
     init_seed, method_seed = np.random.SeedSequence(int(cfg.seed)).generate_state(2)
     method_gen = torch.Generator().manual_seed(int(method_seed))
     data = Transitions(system.d_x, system.d_u)
     if ckpt is not None:  # the data, the method's random state and the fitted model
         data.load_state_dict(ckpt["data"])
         method_gen.set_state(ckpt["method_generator"])
-        model = DynamicsModel.from_saved(ckpt["model"], str(out / rundir.CHECKPOINT))
+        model = DynamicsModel.from_saved(ckpt["model"], str(out / CHECKPOINT))
         log.info("resuming after iteration %d", ckpt["iteration"])
     else:  # D_init: one random rollout from x0, shared by all methods of a seed
         actions = system.sample_actions(int(cfg.rollout_length),
                                         torch.Generator().manual_seed(int(init_seed)))
         states, actions, _ = finite_prefix(system.rollout(actions), actions)
         data.append(states, actions, 0)
-        data.save(out / rundir.DATA)
+        data.save(out / DATA)
     done = 0 if ckpt is None else int(ckpt["iteration"])
     logger = RunLogger(out, keep_before=None if ckpt is None else done + 1,
                        hparams=config_hparams(cfg))
     # wall_s: seconds since run() began, added to what an earlier launch had spent
-    clock = _Clock(start_time, logger.records[-1].get("wall_s", 0.0) if logger.records else 0.0)
+    earlier = logger.records[-1].wall_s if logger.records else None
+    clock = _Clock(start_time, earlier or 0.0)
     loop = _Loop(cfg, out, system, model, method, evaluator, data, method_gen, logger, clock)
     try:
         with stop_on_signals():
             loop.iterate(start=done + 1, fresh=ckpt is None)
     except Stop as stop:
-        data.save(out / rundir.DATA)
-        raise RunInterrupted(stop.signum, loop.done or done, str(out)) from None
+        data.save(out / DATA)
+        interrupted = RunInterrupted(stop.signum, loop.done or done, str(out.path))
+        out.write_description(description.ended("interrupted", str(interrupted)))
+        raise interrupted from None
+    except Exception as err:
+        out.write_description(description.ended("failed", f"{type(err).__name__}: {err}"))
+        raise
     finally:
         logger.close()
-    log.info("run dir: %s (%d iterations done)", out, len(logger.records))
+    out.write_description(description.ended("complete"))
+    n = len(logger.records)
+    log.info("run dir: %s (%d iteration%s done)", out.path, n, "" if n == 1 else "s")
     return logger.records
 
 
@@ -95,7 +120,7 @@ class _Clock(NamedTuple):
 
 class _Loop(NamedTuple):
     cfg: DictConfig
-    out: Path
+    out: RunDir
     system: System
     model: DynamicsModel
     method: Method
@@ -107,7 +132,7 @@ class _Loop(NamedTuple):
 
     @property
     def done(self) -> int:
-        return self.logger.records[-1]["iteration"] if self.logger.records else 0
+        return self.logger.records[-1].iteration if self.logger.records else 0
 
     def _fit(self) -> dict[str, Any]:
         s, d = self.system, self.data
@@ -123,10 +148,10 @@ class _Loop(NamedTuple):
             with phase_timer(times, "fit"):
                 extra["fit_init"] = self._fit()
         if fresh and cfg.eval_initial:
-            self.logger.log({"iteration": 0, "n_samples": len(data),
-                             **self.evaluator(model, data.visited()), **extra,
-                             "time": dict(times), "wall_s": self.clock(),
-                             "peak_rss_mb": peak_rss_mb()})
+            self.logger.log(Record(iteration=0, n_samples=len(data),
+                                   **self.evaluator(model, data.visited()), **extra,
+                                   time=dict(times), wall_s=self.clock(),
+                                   peak_rss_mb=peak_rss_mb()))
             times, extra = {}, {}  # reported by iteration 0
         f0 = system.features(system.x0)
         desc = f"{type(method).__name__} {cfg.system_name}"
@@ -144,17 +169,17 @@ class _Loop(NamedTuple):
             if proposal.target is not None:
                 plan.update(target_info(system, model, proposal.target, states))
             data.append(states, actions, i)
-            data.save(self.out / rundir.DATA)  # collected data survive a failure below
+            data.save(self.out / DATA)  # collected data survive a failure below
             with phase_timer(times, "fit"):
                 fit = self._fit()
             with phase_timer(times, "evaluate"):
                 metrics = self.evaluator(model, data.visited())
-            self.logger.log({"iteration": i, "n_samples": len(data), **metrics,
-                             "entropy_sum": entropy, "plan": plan, "execute": execute,
-                             "fit": fit, **extra, "time": {k: times.get(k, 0.0) for k in PHASES},
-                             "wall_s": self.clock(), "peak_rss_mb": peak_rss_mb()})
-            model.save(self.out / rundir.MODEL)
-            rundir.save_checkpoint(self.out / rundir.CHECKPOINT, {
+            self.logger.log(Record(iteration=i, n_samples=len(data), **metrics,
+                                   entropy_sum=entropy, plan=plan, execute=execute, fit=fit,
+                                   **extra, time={k: times.get(k, 0.0) for k in PHASES},
+                                   wall_s=self.clock(), peak_rss_mb=peak_rss_mb()))
+            model.save(self.out / MODEL)
+            save_checkpoint(self.out, {
                 "iteration": i, "data": data.state_dict(), "model": model.saved_state(),
                 "method_generator": self.method_gen.get_state()})
             times, extra = {}, {}

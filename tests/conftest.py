@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
-from omegaconf import DictConfig
+from hydra.utils import instantiate
+from omegaconf import DictConfig, open_dict
 
 import glx  # noqa: F401  (registers the typed config schema)
 
@@ -16,22 +18,52 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 torch.set_num_threads(1)  # glx's run default: the GP matrices are too small to thread
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
-# A loop small enough for a test: 8 actions per iteration, every method's
-# horizons summing to that, tiny evaluation sets and a short planner.
+# A loop small enough for a test: 8 actions per iteration (every method's horizons
+# are shrunk to add up to that, see shrink_horizons), tiny evaluation sets and a
+# short planner.
+ROLLOUT = 8
 SHRINK = [
-    "n_iter=2", "rollout_length=8",
-    "horizons.sepa.M=7", "horizons.info.T=8", "horizons.glob.M=4", "horizons.glob.T=3",
-    "horizons.iglob.M=5", "horizons.iglob.T=3",
+    "n_iter=2", f"rollout_length={ROLLOUT}",
     "evaluation.n_onestep=64", "evaluation.longterm_steps=3", "evaluation.n_trajectories=2",
     "evaluation.trajectory_length=10", "evaluation.starts_per_trajectory=3",
     "planner.restarts=2", "planner.maxiter=15", "model.fit_maxiter=60", "progress=false",
 ]
 
 
+def shrink_horizons(cfg: DictConfig, rollout_length: int = ROLLOUT) -> None:
+    """Set the method's horizons so it executes ``rollout_length`` actions.
+
+    Works for any method without a table of them: a method with a local phase
+    (``T``) and a steering phase (``M``) keeps ``T = 3``; ``M`` (or ``T`` alone)
+    takes up the rest, found by building the method once with ``M = 1``.
+    """
+    method = cfg.method
+    keys = [k for k in ("M", "T") if k in method]
+    if not keys:
+        return
+    with open_dict(cfg):
+        if keys == ["M", "T"]:
+            method.T = 3
+        grow = "M" if "M" in keys else "T"
+        method[grow] = 1
+        try:  # the method alone (its planner stays a config): a bad planner is the run's
+            built = instantiate(method, _recursive_=False).rollout_length
+        except Exception:  # a config a test expects to be refused: leave it to the run
+            return
+        method[grow] = 1 + rollout_length - built
+
+
 def compose_cfg(overrides: list[str] = (), shrink: bool = True) -> DictConfig:
+    """The config of ``python -m glx <overrides>``; with ``shrink``, sized for a test.
+
+    Overrides of the method's own horizons (``method.M=...``) win over the shrink.
+    """
+    overrides = list(overrides)
     with initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
-        return compose(config_name="config",
-                       overrides=(SHRINK if shrink else []) + list(overrides))
+        cfg = compose(config_name="config", overrides=(SHRINK if shrink else []) + overrides)
+    if shrink and not any(o.startswith(("method.M=", "method.T=")) for o in overrides):
+        shrink_horizons(cfg, int(cfg.rollout_length))
+    return cfg
 
 
 @pytest.fixture
@@ -40,3 +72,9 @@ def small_cfg():
     def make(*overrides: str) -> DictConfig:
         return compose_cfg(list(overrides))
     return make
+
+
+def read_metrics(path) -> list[dict]:
+    """The raw JSON objects of a ``metrics.jsonl`` (what the file holds, as a reader sees it)."""
+    with Path(path).open() as fh:
+        return [json.loads(line) for line in fh if line.strip()]

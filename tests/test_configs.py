@@ -54,8 +54,10 @@ def test_unknown_option_names_the_value(override):
 @pytest.mark.parametrize("override, match", [
     ("n_iter=0", "n_iter must be a positive integer, got 0"),
     ("rollout_length=-3", "rollout_length must be a positive integer, got -3"),
-    ("horizons.iglob.M=0", "method.M must be an integer >= 1, got 0"),
-    ("horizons.iglob.T=5", "executes 10 actions .* rollout_length=8"),
+    ("method.M=0", "method.M must be an integer >= 1, got 0"),
+    ("method.M=many", "method.M must be an integer >= 1, got 'many'"),
+    ("method.M=2.5", "method.M must be an integer >= 1, got 2.5"),
+    ("method.T=5", "executes 36 actions .* rollout_length=8"),
     ("system.u_max=-1.0", "u_min < u_max"),
     ("planner.restarts=0", "planner.restarts"),
     ("model.target=bogus", "model.target must be one of"),
@@ -73,7 +75,7 @@ def test_planner_instantiates_from_its_group():
     assert planner.restarts == cfg.planner.restarts
 
 
-@pytest.mark.parametrize("override", ["seed=abc", "n_iter=1.5", "horizons.iglob.M=many",
+@pytest.mark.parametrize("override", ["seed=abc", "n_iter=1.5",
                                       "evaluation.n_onestep=lots"])
 def test_wrong_types_fail_at_composition(override):
     with pytest.raises(ConfigCompositionException, match=override.split("=")[0]):

@@ -48,12 +48,12 @@ def test_step_matches_the_suites_own_physics(task):
 
 @pytest.mark.parametrize("task", TASKS)
 def test_iglob_runs_one_iteration_on_the_task(task, small_cfg, tmp_path):
-    from glx.logging import flatten
     from glx.run import run
+    from glx.runlog import flatten
     records = run(small_cfg("system=dmc", f"system.task={task}", "method=iglob", "n_iter=1"),
                   output_dir=tmp_path)
     assert len(records) == 1
-    assert all(math.isfinite(v) for v in flatten(records[0]).values())
+    assert all(math.isfinite(v) for v in flatten(records[0].to_json()).values())
 
 
 def test_unsupported_and_unknown_tasks_are_refused_by_name():

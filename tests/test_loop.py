@@ -11,9 +11,10 @@ import json
 import numpy as np
 import pytest
 import torch
+from conftest import read_metrics
 
 from glx.build import build
-from glx.logging import MACHINE_KEYS, read_metrics
+from glx.outputs import MACHINE_KEYS
 from glx.run import run
 
 
@@ -41,9 +42,9 @@ def test_iteration_i_scores_the_model_refit_on_d_init_plus_i_rollouts(random_run
         if i >= 1:
             one_rmse, _ = evaluator.onestep(model)
             long_rmse, _ = evaluator.longterm(model)
-            assert records[i - 1]["onestep_rmse"] == one_rmse, i
-            assert records[i - 1]["longterm_rmse"] == long_rmse, i
-            assert records[i - 1]["n_samples"] == int(keep.sum())
+            assert records[i - 1].onestep_rmse == one_rmse, i
+            assert records[i - 1].longterm_rmse == long_rmse, i
+            assert records[i - 1].n_samples == int(keep.sum())
 
 
 def test_exploration_ratio_counts_every_state_visited_so_far(random_run):
@@ -53,13 +54,13 @@ def test_exploration_ratio_counts_every_state_visited_so_far(random_run):
     for i, record in enumerate(records, start=1):
         keep = data["iteration"] <= i
         visited = torch.cat([data["x"][keep][:1], data["x_next"][keep]])
-        assert record["exploration_ratio"] == evaluator.exploration(visited)
+        assert record.exploration_ratio == evaluator.exploration(visited)
         latest = data["iteration"] == i
         only_latest = evaluator.exploration(torch.cat([data["x"][latest][:1],
                                                        data["x_next"][latest]]))
         if i > 1:  # the test can tell the two apart
-            assert only_latest < record["exploration_ratio"]
-    ratios = [r["exploration_ratio"] for r in records]
+            assert only_latest < record.exploration_ratio
+    ratios = [r.exploration_ratio for r in records]
     assert ratios == sorted(ratios)
 
 
@@ -74,7 +75,7 @@ def test_the_entropy_sum_is_taken_under_the_model_that_planned(random_run):
         now = data["iteration"] == i
         states = torch.cat([f[now][:1], f_next[now]])
         from glx.evaluation import entropy_sum
-        assert record["entropy_sum"] == entropy_sum(model, states, data["u"][now])
+        assert record.entropy_sum == entropy_sum(model, states, data["u"][now])
 
 
 @pytest.mark.parametrize("method", ["random", "iglob"])

@@ -164,8 +164,8 @@ def test_mjcf_loads_a_user_pendulum_and_runs_a_shrunk_loop(tmp_path, small_cfg):
     records = run(small_cfg("system=mjcf", f"system.xml_path={xml}", "method=iglob",
                             "system.frame_skip=2"), output_dir=tmp_path / "run")
     assert len(records) == 2
-    assert all(math.isfinite(r["onestep_rmse"]["hinge_dot"]) for r in records)
-    assert records[-1]["exploration_ratio"] > 0
+    assert all(math.isfinite(r.onestep_rmse["hinge_dot"]) for r in records)
+    assert records[-1].exploration_ratio > 0
 
 
 def test_mjcf_rejects_bad_models(tmp_path):
@@ -276,7 +276,7 @@ def test_the_estimate_is_written_into_config_yaml_and_resumes(small_cfg, tmp_pat
     saved = OmegaConf.load(tmp_path / "run" / "config.yaml").system.velocity_limit
     assert dict(saved) == MjcfSystem(xml_path=str(xml)).estimated
     records = run(small_cfg(*args, "n_iter=2", "resume=true"), output_dir=tmp_path / "run")
-    assert [r["iteration"] for r in records] == [1, 2]
+    assert [r.iteration for r in records] == [1, 2]
 
 
 def test_a_box_dimension_no_rollout_reaches_is_warned_about(tmp_path, caplog):

@@ -36,7 +36,7 @@ def test_readme_model_runs_in_the_loop_and_reloads(linear_module, small_cfg, tmp
     with open_dict(cfg):
         cfg.model = OmegaConf.create({"_target_": "readme_models.LinearModel", "ridge": 1e-6})
     records = run(cfg, output_dir=tmp_path / "run")
-    assert len(records) == 1 and records[0]["n_samples"] == 16
+    assert len(records) == 1 and records[0].n_samples == 16
     loaded = DynamicsModel.load(tmp_path / "run" / "model.pt")
     assert type(loaded).__name__ == "LinearModel" and loaded.n_train == 16
     f, u = torch.randn(4, 5, dtype=torch.float64), torch.randn(4, 1, dtype=torch.float64)

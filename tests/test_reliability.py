@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from conftest import SHRINK, compose_cfg
+from conftest import SHRINK, compose_cfg, read_metrics
 
 from glx.errors import UsageError
-from glx.logging import MACHINE_KEYS, read_metrics
+from glx.outputs import MACHINE_KEYS
 from glx.run import run
 
 ENV = {**os.environ, "MUJOCO_GL": "disable"}
@@ -77,9 +77,9 @@ def test_resume_true_needs_a_checkpoint(tmp_path):
 
 def test_resume_auto_resumes_or_starts(small_cfg, tmp_path):
     fresh = run(small_cfg("method=random", "n_iter=1", "resume=auto"), output_dir=tmp_path)
-    assert [r["iteration"] for r in fresh] == [1]
+    assert [r.iteration for r in fresh] == [1]
     more = run(small_cfg("method=random", "n_iter=2", "resume=auto"), output_dir=tmp_path)
-    assert [r["iteration"] for r in more] == [1, 2]
+    assert [r.iteration for r in more] == [1, 2]
     assert more[0] == fresh[0]
 
 
@@ -137,12 +137,11 @@ _KILL_DURING_CHECKPOINT = textwrap.dedent("""
     import sys, time
     from pathlib import Path
     import torch
-    import glx.rundir
     sys.path.insert(0, {tests!r})
     from conftest import compose_cfg
     from glx.run import run
 
-    marker, calls, save = Path({marker!r}), [0], glx.rundir.torch.save
+    marker, calls, save = Path({marker!r}), [0], torch.save
 
     def slow_save(obj, fh):
         calls[0] += getattr(fh, "name", "").endswith(".checkpoint.pt.tmp")
@@ -153,7 +152,7 @@ _KILL_DURING_CHECKPOINT = textwrap.dedent("""
             time.sleep(600)
         save(obj, fh)
 
-    glx.rundir.torch.save = slow_save
+    torch.save = slow_save  # glx.outputs.save_checkpoint calls torch.save
     run(compose_cfg({overrides!r}), output_dir={out!r})
 """)
 
@@ -173,9 +172,9 @@ def test_sigkill_during_a_checkpoint_write_then_resume_matches(tmp_path):
     proc.wait(timeout=60)
     assert (out / ".checkpoint.pt.tmp").read_bytes() == b"half a checkpoint"
     resumed = run(compose_cfg([*overrides, "resume=true"]), output_dir=out)
-    assert [r["iteration"] for r in resumed] == [1, 2, 3]
+    assert [r.iteration for r in resumed] == [1, 2, 3]
     assert _without_times(read_metrics(out / "metrics.jsonl")) == _without_times(
-        json.loads(json.dumps(full)))
+        json.loads(json.dumps([r.to_json() for r in full])))
     a, b = np.load(out / "data.npz"), np.load(tmp_path / "full" / "data.npz")
     assert all(np.array_equal(a[k], b[k]) for k in a.files)
 
@@ -232,13 +231,13 @@ def test_a_fit_that_raises_falls_back_to_the_previous_hyperparameters(small_cfg,
 
     monkeypatch.setattr(eg, "maximise_mll", flaky)
     records = run(small_cfg("method=iglob", "n_iter=3"), output_dir=tmp_path)
-    fits = [r["fit"] for r in records]
+    fits = [r.fit for r in records]
     assert [f["status"] for f in fits][1] == "failed" and fits[1]["fallback"] == "previous"
     assert "NotPSDError" in fits[1]["message"]
     assert fits[1]["outputscale"] == fits[0]["outputscale"]
     assert fits[1]["lengthscale"] == fits[0]["lengthscale"]
     assert fits[0]["fallback"] is None and fits[2]["fallback"] is None
-    assert all(np.isfinite(r["onestep_rmse"]["thetadot"]) for r in records)
+    assert all(np.isfinite(r.onestep_rmse["thetadot"]) for r in records)
     assert np.bincount(_data(tmp_path)["iteration"]).tolist() == [8, 8, 8, 8]
     lines = read_metrics(tmp_path / "metrics.jsonl")
     assert lines[1]["fit"]["fallback"] == "previous"
@@ -257,10 +256,10 @@ def test_the_first_fit_failing_falls_back_to_the_initial_hyperparameters(small_c
 
     monkeypatch.setattr(eg, "maximise_mll", first_fails)
     records = run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path)
-    init = records[0]["fit_init"]
+    init = records[0].fit_init
     assert init["status"] == "failed" and init["fallback"] == "initial"
     assert list(init["outputscale"].values()) == pytest.approx([1.0] * 5, rel=1e-12)
-    assert records[0]["fit"]["status"] != "failed"
+    assert records[0].fit["status"] != "failed"
 
 
 def test_a_cholesky_failure_escalates_jitter_and_is_recorded(small_cfg, tmp_path,
@@ -275,11 +274,11 @@ def test_a_cholesky_failure_escalates_jitter_and_is_recorded(small_cfg, tmp_path
 
     monkeypatch.setattr(pred, "_cholesky_ex", fails_twice)
     records = run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path)
-    fit = records[0]["fit"]
+    fit = records[0].fit
     # the second jitter level, relative to the largest diagonal entry, was used
     assert fit["jitter"] == pytest.approx(pred.JITTERS[1] * calls[3], rel=1e-12)
     assert fit["status"] != "failed" and fit["fallback"] is None
-    assert np.isfinite(records[0]["onestep_rmse"]["y"])
+    assert np.isfinite(records[0].onestep_rmse["y"])
 
 
 def test_a_kernel_beyond_any_jitter_uses_the_previous_fit(small_cfg, tmp_path, monkeypatch):
@@ -299,9 +298,9 @@ def test_a_kernel_beyond_any_jitter_uses_the_previous_fit(small_cfg, tmp_path, m
     monkeypatch.setattr(pred, "_cholesky_ex", fails_on_third_build)
     records = run(small_cfg("method=random", "n_iter=2"), output_dir=tmp_path)
     # builds: D_init fit, iteration 1, iteration 2 (fails), then the previous fit's
-    assert records[1]["fit"]["fallback"] == "previous"
-    assert "LinAlgError" in records[1]["fit"]["message"]
-    assert records[1]["fit"]["outputscale"] == records[0]["fit"]["outputscale"]
+    assert records[1].fit["fallback"] == "previous"
+    assert "LinAlgError" in records[1].fit["message"]
+    assert records[1].fit["outputscale"] == records[0].fit["outputscale"]
 
 
 @pytest.mark.parametrize("fault", ["nan", "raise"])
@@ -317,7 +316,7 @@ def test_planning_with_no_finite_restart_falls_back_to_random_actions(small_cfg,
     monkeypatch.setattr(planned, "trajectory_entropy", broken)
     records = run(small_cfg("method=iglob", "n_iter=2"), output_dir=tmp_path)
     for r in records:
-        assert r["plan"]["fallback"].startswith("random: none of the 2 restarts")
+        assert r.plan["fallback"].startswith("random: none of the 2 restarts")
     data = _data(tmp_path)
     assert np.bincount(data["iteration"]).tolist() == [8, 8, 8]
     assert np.all(np.abs(data["u"]) <= 3.5)
@@ -358,13 +357,13 @@ def test_a_non_finite_simulator_state_ends_the_rollout_and_keeps_what_came_befor
     monkeypatch.setattr(CartPole, "step", diverges)
     faulty = tmp_path / "faulty"
     records = run(small_cfg("method=random", "n_iter=2"), output_dir=faulty)
-    assert records[0]["execute"] == {"steps": 4, "stopped": True}
-    assert records[1]["execute"] == {"steps": 8, "stopped": False}
+    assert records[0].execute == {"steps": 4, "stopped": True}
+    assert records[1].execute == {"steps": 8, "stopped": False}
     data, reference = _data(faulty), _data(clean)
     assert np.bincount(data["iteration"]).tolist() == [8, 4, 8]
     _assert_prefix(data, reference, 8 + 4)  # D_init and the 4 transitions before the fault
-    assert np.isfinite(data["x_next"]).all() and records[0]["n_samples"] == 12
-    assert records[0]["fit"]["status"] != "failed"  # refitted on what was kept
+    assert np.isfinite(data["x_next"]).all() and records[0].n_samples == 12
+    assert records[0].fit["status"] != "failed"  # refitted on what was kept
 
 
 def test_mujoco_divergence_is_a_non_finite_state():
@@ -381,19 +380,19 @@ def test_fit_status_is_in_metrics_and_tensorboard(small_cfg, tmp_path):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
     records = run(small_cfg("method=sepa", "n_iter=2"), output_dir=tmp_path)
     for r in records:
-        fit = r["fit"]
+        fit = r.fit
         assert fit["status"] in ("converged", "maxiter", "line_search", "stopped")
         assert fit["iterations"] >= 1 and np.isfinite(fit["mll"])
         assert set(fit["outputscale"]) == {"y", "ydot", "sin_theta", "cos_theta", "thetadot"}
         assert all(len(v) == 6 for v in fit["lengthscale"].values())  # 5 GP states + u
-    assert "fit_init" in records[0] and "fit_init" not in records[1]
+    assert records[0].fit_init is not None and records[1].fit_init is None
     acc = EventAccumulator(str(tmp_path / "tb"), size_guidance={"scalars": 0})
     acc.Reload()
     tags = set(acc.Tags()["scalars"])
     assert {"fit/mll", "fit/iterations", "fit/converged", "fit/noise/y",
             "fit/outputscale/thetadot", "execute/steps"} <= tags
     assert [e.value for e in acc.Scalars("fit/mll")] == pytest.approx(
-        [r["fit"]["mll"] for r in records], rel=1e-6)
+        [r.fit["mll"] for r in records], rel=1e-6)
 
 
 def test_run_dir_is_logged_at_start_and_end(small_cfg, tmp_path, caplog):
@@ -432,17 +431,18 @@ def test_hparams_hold_every_setting_from_the_first_iteration(small_cfg, tmp_path
     assert settings["system_name"] == "cartpole"
     assert settings["method._target_"] == "glx.methods.IGlob"
     assert settings["method.Q_T"] == 7.0 and settings["planner.restarts"] == 3.0
-    assert settings["method.M"] == cfg.horizons.iglob.M and "model.fit_starts" in settings
+    assert settings["method.M"] == cfg.method.M and "model.fit_starts" in settings
     assert "method.planner.restarts" not in settings
     assert "onestep_rmse/thetadot" in metrics and "exploration_ratio" in metrics
     assert ended and len(records) == 2
 
 
 def test_hparams_are_written_with_the_first_record(tmp_path):
-    from glx.logging import RunLogger
-    logger = RunLogger(tmp_path, hparams={"seed": 3, "system_name": "pendulum"})
-    logger.log({"iteration": 0, "n_samples": 5, "onestep_rmse": {"a": 1.0},
-                "exploration_ratio": 0.1})
+    from glx.outputs import Record, RunDir
+    from glx.runlog import RunLogger
+    logger = RunLogger(RunDir(tmp_path), hparams={"seed": 3, "system_name": "pendulum"})
+    logger.log(Record(iteration=0, n_samples=5, onestep_rmse={"a": 1.0}, onestep_mape={},
+                      longterm_rmse={}, longterm_mape={}, exploration_ratio=0.1))
     logger.writer.flush()
     settings, metrics, ended = _hparams_sessions(tmp_path / "tb")
     assert settings == {"seed": 3.0, "system_name": "pendulum"}

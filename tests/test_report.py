@@ -12,14 +12,13 @@ from pathlib import Path
 
 import nbformat
 import pytest
-from conftest import SHRINK
+from conftest import SHRINK, read_metrics
 from nbclient import NotebookClient
 from nbclient.exceptions import CellExecutionError
 from omegaconf import OmegaConf
 
-from glx.logging import read_metrics
 from glx.report import load_sweep
-from glx.report import main as report_main
+from glx.report.__main__ import main as report_main
 from glx.run import run
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -11,11 +11,12 @@ import sys
 import numpy as np
 import pytest
 import torch
+from conftest import read_metrics
 
 from glx.build import build
-from glx.logging import flatten, read_metrics
 from glx.models import DynamicsModel
 from glx.run import run
+from glx.runlog import flatten
 
 KEYS = {"iteration", "n_samples", "onestep_rmse", "onestep_mape", "longterm_rmse",
         "longterm_mape", "exploration_ratio", "entropy_sum", "time", "wall_s", "peak_rss_mb"}
@@ -29,9 +30,9 @@ def _finite(record) -> bool:
 def test_run_writes_every_output(small_cfg, tmp_path, method):
     cfg = small_cfg(f"method={method}")
     records = run(cfg, output_dir=tmp_path)
-    assert [r["iteration"] for r in records] == [1, 2]
+    assert [r.iteration for r in records] == [1, 2]
     lines = read_metrics(tmp_path / "metrics.jsonl")
-    assert lines == json.loads(json.dumps(records))
+    assert lines == json.loads(json.dumps([r.to_json() for r in records]))
     for r in lines:
         assert KEYS <= set(r) and _finite(r)
         assert set(r["time"]) == {"fit", "plan", "execute", "evaluate"}
@@ -70,17 +71,17 @@ def test_resume_continues_where_it_stopped(small_cfg, tmp_path, eval_initial):
     resumed = run(small_cfg("method=random", "n_iter=3", "resume=true", opt),
                   output_dir=tmp_path / "part")
     expected = [0, 1, 2, 3] if eval_initial else [1, 2, 3]
-    assert [r["iteration"] for r in resumed] == expected
+    assert [r.iteration for r in resumed] == expected
     assert [r["iteration"] for r in read_metrics(tmp_path / "part" / "metrics.jsonl")] == expected
     for key in ("onestep_rmse", "exploration_ratio"):
-        assert resumed[-1][key] == pytest.approx(full[-1][key], rel=1e-6)
+        assert getattr(resumed[-1], key) == pytest.approx(getattr(full[-1], key), rel=1e-6)
 
 
 def test_seed_reproduces_a_run(small_cfg, tmp_path):
     a = run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path / "a")
     b = run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path / "b")
     c = run(small_cfg("method=random", "n_iter=1", "seed=1"), output_dir=tmp_path / "c")
-    assert a[0]["onestep_rmse"] == b[0]["onestep_rmse"] != c[0]["onestep_rmse"]
+    assert a[0].onestep_rmse == b[0].onestep_rmse != c[0].onestep_rmse
 
 
 def test_command_line_entry_point(tmp_path):
@@ -121,7 +122,7 @@ def test_build_passes_runtime_sizes(small_cfg):
 def test_target_distance_ignores_dimensions_the_model_ignores(small_cfg, tmp_path):
     records = run(small_cfg("method=sepa", "n_iter=1", "model.drop_invariant=true"),
                   output_dir=tmp_path)
-    plan = records[0]["plan"]
+    plan = records[0].plan
     data = np.load(tmp_path / "data.npz")
     states = torch.from_numpy(np.concatenate([data["x"][8:9], data["x_next"][8:]]))
     from glx.systems import CartPole
@@ -147,7 +148,7 @@ def test_entropy_sum_is_eq26_under_the_model_that_planned(small_cfg, tmp_path):
               sys_.features(data["x_next"][init]))
     _, var = model.predict(sys_.features(data["x"][new]), data["u"][new])
     expected = float(gaussian_entropy(var).sum())
-    assert records[0]["entropy_sum"] == pytest.approx(expected, rel=1e-9)
+    assert records[0].entropy_sum == pytest.approx(expected, rel=1e-9)
     model.fit(sys_.features(data["x"]), data["u"], sys_.features(data["x_next"]))
     _, var_after = model.predict(sys_.features(data["x"][new]), data["u"][new])
     assert float(gaussian_entropy(var_after).sum()) < expected - 1.0  # refit model differs

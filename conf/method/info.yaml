@@ -1,4 +1,6 @@
 # Informative control trajectory: eq. 11 from x0 over T steps.
 _target_: glx.methods.Info
 planner: ${planner}   # the planner= group
-T: ${horizons.info.T}
+# Table 1's horizons for 41 samples per iteration (cart-pole); other systems:
+# conf/horizons/info_<system>.yaml
+T: 41

@@ -19,13 +19,6 @@ system:
   invariant_features: [y]
 
 n_iter: 4
-rollout_length: 41
+rollout_length: 41   # samples per iteration (Table 1): every method's horizons add up to it
 
 # evaluation: the defaults of config.yaml are the paper's cart-pole settings
-
-# Table 1: every method executes rollout_length actions per iteration.
-horizons:
-  sepa: {M: 40}
-  info: {T: 41}
-  glob: {M: 30, T: 10}
-  iglob: {M: 31, T: 10}

@@ -3,7 +3,8 @@
 #   python -m glx system=dmc system.task=cartpole/swingup method=iglob
 #   python -m glx system=dmc system.task=list      # the tasks glx can run
 # The task's own physics, control timestep, action bounds and initial state
-# (initialize_episode under system.seed). Set the box, grid and horizons to your task.
+# (initialize_episode under system.seed). Set the box, grid and the method's
+# horizons (method.M, method.T) to your task.
 system_name: "dmc:${system.task}"   # names the system in logs, TensorBoard and reports
 system:
   _target_: glx.systems.DmcSystem
@@ -19,14 +20,8 @@ system:
   grid_bins: 10
 
 n_iter: 5
-rollout_length: 41
+rollout_length: 41   # samples per iteration (Table 1): every method's horizons add up to it
 
 evaluation:   # paper §IV.B; the rest as in config.yaml
   n_onestep: 1000
   n_trajectories: 4
-
-horizons:
-  sepa: {M: 40}
-  info: {T: 41}
-  glob: {M: 30, T: 10}
-  iglob: {M: 31, T: 10}

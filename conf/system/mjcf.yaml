@@ -2,7 +2,8 @@
 # Your own MJCF model (hinge/slide joints, motors with ctrlrange):
 #   python -m glx system=mjcf system.xml_path=/path/to/model.xml method=iglob
 # State [cos, sin of hinge angles; slide positions; joint velocities]; bounds from
-# ctrlrange; dt = timestep * frame_skip. Set the box, grid and horizons to your model.
+# ctrlrange; dt = timestep * frame_skip. Set the box, grid and the method's
+# horizons (method.M, method.T) to your model.
 system_name: ${glx_stem:${system.xml_path}}   # the MJCF file's stem
 system:
   _target_: glx.systems.MjcfSystem
@@ -19,14 +20,8 @@ system:
   grid_bins: 10
 
 n_iter: 5
-rollout_length: 41
+rollout_length: 41   # samples per iteration (Table 1): every method's horizons add up to it
 
 evaluation:   # paper §IV.B; the rest as in config.yaml
   n_onestep: 1000
   n_trajectories: 4
-
-horizons:
-  sepa: {M: 40}
-  info: {T: 41}
-  glob: {M: 30, T: 10}
-  iglob: {M: 31, T: 10}

@@ -11,14 +11,8 @@ system:
   grid_bins: [20, 20, 10, 10]  # (θ1, θ2, vx, vy)
 
 n_iter: 6
-rollout_length: 61
+rollout_length: 61   # samples per iteration (Table 1): every method's horizons add up to it
 
 evaluation:   # paper §IV.B; the rest as in config.yaml
   longterm_steps: 20
   trajectory_length: 100
-
-horizons:
-  sepa: {M: 60}
-  info: {T: 61}
-  glob: {M: 50, T: 10}
-  iglob: {M: 51, T: 10}

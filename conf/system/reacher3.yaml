@@ -9,16 +9,10 @@ system:
   grid_bins: [20, 20, 20, 10, 10, 10]  # (θ1..3, θ̇1..3)
 
 n_iter: 7
-rollout_length: 61
+rollout_length: 61   # samples per iteration (Table 1): every method's horizons add up to it
 
 evaluation:   # paper §IV.B; the rest as in config.yaml
   n_onestep: 5000
   longterm_steps: 20
   n_trajectories: 8
   trajectory_length: 100
-
-horizons:
-  sepa: {M: 60}
-  info: {T: 61}
-  glob: {M: 50, T: 10}
-  iglob: {M: 51, T: 10}

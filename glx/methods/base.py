@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import torch
 from torch import Tensor
@@ -19,8 +19,8 @@ log = logging.getLogger(__name__)
 
 def check_horizon(name: str, value: int, minimum: int = 1) -> int:
     """``value`` as an int, or a ``ValueError`` naming ``method.<name>`` and the minimum."""
-    if int(value) < minimum:
-        raise ValueError(f"method.{name} must be an integer >= {minimum}, got {value}")
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ValueError(f"method.{name} must be an integer >= {minimum}, got {value!r}")
     return int(value)
 
 
@@ -45,10 +45,17 @@ class Method(ABC):
     """An exploration method (paper §III).
 
     **What a method receives.** The run builds it as ``instantiate(cfg.method)``:
-    only the keys of its own config, ``conf/method/<name>.yaml`` (its horizons,
-    interpolated from the system's ``horizons.<name>`` entry of Table 1, and its
-    weights). A method that plans names its planner there (``planner: ${planner}``,
-    see ``PlannedMethod``); the run passes nothing else.
+    only the keys of its own config, ``conf/method/<name>.yaml`` (its horizons —
+    Table 1's for 41 samples per iteration, replaced on a system where they differ
+    by ``conf/horizons/<name>_<system>.yaml`` — and its weights). A method that
+    plans names its planner there (``planner: ${planner}``, see ``PlannedMethod``);
+    the run passes nothing else.
+
+    **What it is.** Class attributes name it: ``label`` (its ``conf/method/`` file's
+    name, used in logs and reports), ``family`` (``baseline``, ``separate`` —
+    search, then steer —, ``information`` — an informative trajectory from x0 — or
+    ``global-local``) and ``order`` (its place in tables: the baseline first, then
+    the paper's methods in the paper's order, then those beyond the paper).
 
     **What it does.** ``propose`` gets the model fitted on all data so far and
     returns exactly ``rollout_length`` actions within the system's bounds, to be
@@ -56,6 +63,10 @@ class Method(ABC):
     (Table 1); the run refuses a method whose ``rollout_length`` differs from the
     config's before any work.
     """
+
+    label: ClassVar[str]
+    family: ClassVar[str]
+    order: ClassVar[int]
 
     @property
     @abstractmethod

@@ -17,6 +17,8 @@ class Glob(GlobalLocalMethod):
     Executes ``M + 1 + T`` actions: ``u_0..u_{M-1}, u*, u_{M+1}..u_{M+T}``.
     """
 
+    label, family, order = "glob", "global-local", 3
+
     @property
     def rollout_length(self) -> int:
         return self.M + 1 + self.T

@@ -17,6 +17,8 @@ class IGlob(GlobalLocalMethod):
     Executes ``M + T`` actions: ``u_0..u_{M-1}, ū_0..ū_{T-1}``.
     """
 
+    label, family, order = "iglob", "global-local", 4
+
     @property
     def rollout_length(self) -> int:
         return self.M + self.T

@@ -17,6 +17,8 @@ class Info(PlannedMethod):
     Executes ``T`` actions.
     """
 
+    label, family, order = "info", "information", 2
+
     def __init__(self, *, T: int, planner: Planner) -> None:
         super().__init__(planner=planner)
         self.T = check_horizon("T", T)

@@ -16,6 +16,8 @@ class Random(Method):
         rollout_length: actions per iteration (Table 1's per-iteration sample count).
     """
 
+    label, family, order = "random", "baseline", 0
+
     def __init__(self, *, rollout_length: int) -> None:
         self._rollout_length = check_horizon("rollout_length", rollout_length)
 

@@ -17,6 +17,8 @@ class Sepa(PlannedMethod):
     Executes ``M + 1`` actions.
     """
 
+    label, family, order = "sepa", "separate", 1
+
     def __init__(self, *, M: int, planner: Planner, Q: Weight = 1.0, R: Weight = 0.01,
                  Q_T: Weight = 10.0) -> None:
         super().__init__(planner=planner, Q=Q, R=R, Q_T=Q_T)

@@ -124,6 +124,11 @@ class System(ABC):
     def d_f(self) -> int:
         return len(self.feature_names)
 
+    @property
+    def feature_labels(self) -> tuple[str, ...]:
+        """The GP-state dimensions' names for figures and tables (default: their names)."""
+        return self.feature_names
+
     # -------------------------------------------------------------- contract
     @abstractmethod
     def step(self, x: Tensor, u: Tensor) -> Tensor:

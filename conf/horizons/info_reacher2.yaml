@@ -1,0 +1,3 @@
+# @package method
+# info on the modified Reacher-v2: Table 1 (61 samples per iteration)
+T: 61

@@ -1,0 +1,320 @@
+"""The one home of a run's outputs: the run dir's files, its records and its description.
+
+A run dir (``outputs/runs/...``) holds
+
+=================  ==========================================================
+``config.yaml``    the resolved config of the run (``CONFIG``)
+``run.json``       what the run is, for readers that must not rebuild it: the
+                   system's name, GP-state and box coordinate names and units, the
+                   method's label and family, and how the run ended
+                   (``RunDescription``, ``DESCRIPTION``)
+``metrics.jsonl``  one ``Record`` per iteration (``METRICS``)
+``tb/``            the same scalars for TensorBoard (``TENSORBOARD``)
+``data.npz``       every transition (``glx.data.Transitions``, ``DATA``)
+``model.pt``       the last fitted model (``DynamicsModel.save``, ``MODEL``)
+``checkpoint.pt``  what ``resume=true`` needs after an iteration (``CHECKPOINT``)
+``.hydra/``        Hydra's files of the launch that started the run
+=================  ==========================================================
+
+Everything that writes or reads one of these files goes through this module: the
+loop and its logger write, the report, the notebook and the benchmarks read
+(``RunDir``), and nothing downstream ever rebuilds a system to learn what a run was.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+from glx.io import atomic_write
+
+if TYPE_CHECKING:
+    from omegaconf import DictConfig
+
+    from glx.models.base import DynamicsModel
+    from glx.systems.base import System
+
+CONFIG, DESCRIPTION, METRICS = "config.yaml", "run.json", "metrics.jsonl"
+TENSORBOARD, DATA, MODEL, CHECKPOINT = "tb", "data.npz", "model.pt", "checkpoint.pt"
+HYDRA = ".hydra"
+#: the record families that hold one value per GP-state dimension (eqs. 20-24)
+DIMENSION_METRICS = ("onestep_rmse", "onestep_mape", "longterm_rmse", "longterm_mape")
+#: the record's one-number metrics (eqs. 25, 26)
+SCALAR_METRICS = ("exploration_ratio", "entropy_sum")
+#: the timed phases of an iteration (``Record.time``)
+PHASES = ("fit", "plan", "execute", "evaluate")
+#: the record's values that measure the machine, not the run (they differ between reruns)
+MACHINE_KEYS = ("time", "wall_s", "peak_rss_mb")
+log = logging.getLogger("glx.run")
+
+
+@dataclass(frozen=True)
+class Record:
+    """One iteration of a run, one line of ``metrics.jsonl``.
+
+    Iteration ``i`` scores the model refitted on D_init plus ``i`` explored
+    rollouts; iteration 0 (``eval_initial=true``) scores the D_init model and has
+    no ``entropy_sum``, ``plan``, ``execute`` or ``fit``.
+
+    Attributes:
+        iteration, n_samples: the iteration and the transitions the model saw.
+        onestep_rmse, onestep_mape, longterm_rmse, longterm_mape: ``{dimension:
+            value}`` (eqs. 20, 21, 23, 24).
+        exploration_ratio: eq. 25 over every state visited so far.
+        entropy_sum: eq. 26 along the rollout just explored, under the model that
+            planned it.
+        plan: the method's planning record (``Method`` and ``Proposal.info``).
+        execute: ``steps`` kept and whether the true system ``stopped`` (diverged).
+        fit: the refit's report (``DynamicsModel.fit``); ``fit_init``: the fit on
+            D_init (first record only).
+        time: seconds per phase (``PHASES``); wall_s: seconds since the run began;
+            peak_rss_mb: the process's peak memory.
+    """
+
+    iteration: int
+    n_samples: int
+    onestep_rmse: dict[str, float]
+    onestep_mape: dict[str, float]
+    longterm_rmse: dict[str, float]
+    longterm_mape: dict[str, float]
+    exploration_ratio: float
+    entropy_sum: float | None = None
+    plan: dict[str, Any] | None = None
+    execute: dict[str, Any] | None = None
+    fit: dict[str, Any] | None = None
+    fit_init: dict[str, Any] | None = None
+    time: dict[str, float] = field(default_factory=dict)
+    wall_s: float | None = None
+    peak_rss_mb: float | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        """The record as ``metrics.jsonl`` stores it (fields that are ``None`` left out)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if getattr(self, f.name) is not None}
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Record:
+        """A record read back (keys this version does not know are ignored)."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in data.items() if k in names})
+
+    def value(self, tag: str) -> float:
+        """One number by its tag: ``"onestep_rmse/theta"``, ``"exploration_ratio"``."""
+        family, _, dim = tag.partition("/")
+        value = getattr(self, family)
+        return float(value[dim] if dim else value)
+
+    @property
+    def in_loop_seconds(self) -> float:
+        """The iteration's fit, plan, execute and evaluate seconds, summed."""
+        return sum(float(self.time.get(p, 0.0)) for p in PHASES)
+
+
+@dataclass(frozen=True)
+class RunDescription:
+    """What a run is, written to ``run.json`` when it starts and updated when it ends.
+
+    Attributes:
+        system_name: ``system_name`` of the config (``cartpole``, ``dmc:reacher/easy``).
+        feature_names, feature_units, feature_labels: the GP-state dimensions (the
+            record's dimension keys), their units (``""``: none) and their names for
+            figures (``System.feature_labels``).
+        box_names: the evaluation box's coordinates (``plan.target`` keys).
+        method, family, order: the method's label, its kind (``Method.family``) and
+            its place in tables (``Method.order``).
+        n_iter: iterations the run's config asks for.
+        status: ``running``, ``complete``, ``interrupted``, ``failed`` or
+            ``refused`` (a sweep's job whose settings were refused before it started);
+            message: what stopped a run that did not complete.
+    """
+
+    system_name: str
+    feature_names: list[str]
+    feature_units: list[str]
+    feature_labels: list[str]
+    box_names: list[str]
+    method: str
+    family: str
+    order: int
+    n_iter: int
+    status: str = "running"
+    message: str = ""
+
+    @classmethod
+    def of(cls, system: System, method: Any, system_name: str, n_iter: int
+           ) -> RunDescription:
+        """The description of a run of ``method`` on ``system``."""
+        return cls(system_name=str(system_name), feature_names=list(system.feature_names),
+                   feature_units=list(system.feature_units) or [""] * system.d_f,
+                   feature_labels=list(system.feature_labels), box_names=list(system.box_names),
+                   method=method.label, family=method.family, order=int(method.order),
+                   n_iter=int(n_iter))
+
+    @classmethod
+    def refused(cls, message: str) -> RunDescription:
+        """The description of a sweep job refused before it started (nothing else known)."""
+        return cls(system_name="", feature_names=[], feature_units=[], feature_labels=[],
+                   box_names=[], method="", family="", order=0, n_iter=0, status="refused",
+                   message=message)
+
+    def ended(self, status: str, message: str = "") -> RunDescription:
+        return dataclasses.replace(self, status=status, message=message)
+
+    @property
+    def units(self) -> dict[str, str]:
+        return dict(zip(self.feature_names, self.feature_units, strict=True))
+
+    @property
+    def labels(self) -> dict[str, str]:
+        return dict(zip(self.feature_names, self.feature_labels, strict=True))
+
+
+class RunDir:
+    """A run dir's files and how to read them (see the module docstring)."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+
+    def __truediv__(self, name: str) -> Path:
+        return self.path / name
+
+    def __repr__(self) -> str:
+        return f"RunDir({str(self.path)!r})"
+
+    # ------------------------------------------------------------- writing
+    def write_description(self, description: RunDescription) -> None:
+        atomic_write(self / DESCRIPTION,
+                     lambda fh: json.dump(dataclasses.asdict(description), fh, indent=1), "w")
+
+    def write_config(self, cfg: DictConfig) -> None:
+        from omegaconf import OmegaConf
+
+        atomic_write(self / CONFIG, lambda fh: OmegaConf.save(cfg, fh, resolve=True), "w")
+
+    # ------------------------------------------------------------- reading
+    def description(self) -> RunDescription | None:
+        """``run.json``, or ``None`` for a dir without one (a run that never started)."""
+        path = self / DESCRIPTION
+        if not path.is_file():
+            return None
+        return RunDescription(**json.loads(path.read_text()))
+
+    def records(self) -> list[Record]:
+        """The records of ``metrics.jsonl`` (none if there is no such file).
+
+        Raises ``ValueError`` on a line cut short (a run killed mid-write).
+        """
+        path = self / METRICS
+        if not path.is_file():
+            return []
+        with path.open() as fh:
+            return [Record.from_json(json.loads(line)) for line in fh if line.strip()]
+
+    def config(self) -> dict[str, Any]:
+        """The run's config as a plain dict: glx's own resolved copy, else Hydra's."""
+        from omegaconf import OmegaConf
+
+        for path in (self / CONFIG, self.path / HYDRA / "config.yaml"):
+            if path.is_file():
+                cfg = OmegaConf.load(path)
+                try:
+                    return OmegaConf.to_container(cfg, resolve=True)
+                except Exception:  # Hydra's copy may use resolvers only Hydra has
+                    return OmegaConf.to_container(cfg, resolve=False)
+        return {}
+
+    def n_iter(self) -> int:
+        """Iterations the run's config asks for (0 if it has no config)."""
+        return int(self.config().get("n_iter", 0))
+
+    def is_complete(self) -> bool:
+        """Whether ``metrics.jsonl`` holds the record of the last iteration asked for."""
+        try:
+            records = self.records()
+        except ValueError:
+            return False
+        return bool(records) and records[-1].iteration >= self.n_iter() > 0
+
+    def has_run(self) -> bool:
+        """Whether the dir holds anything a run wrote (not only a refused launch's files)."""
+        return self.path.is_dir() and any(p.name != HYDRA and p.suffix != ".log"
+                                          for p in self.path.iterdir())
+
+    def remove_if_unused(self) -> None:
+        """Remove the dir if it holds nothing but Hydra's files (a refused launch's)."""
+        if self.path.is_dir() and not self.has_run():
+            shutil.rmtree(self.path)
+
+
+def is_complete(run_dir: str | Path) -> bool:
+    """Whether the run in ``run_dir`` reached the last iteration its config asks for."""
+    return RunDir(run_dir).is_complete()
+
+
+# ----------------------------------------------------------------- checkpoint
+def save_checkpoint(run_dir: RunDir, state: dict[str, Any]) -> None:
+    """What a resumed run needs after an iteration (tensors and numbers only)."""
+    import torch
+
+    atomic_write(run_dir / CHECKPOINT, lambda fh: torch.save(state, fh))
+
+
+def load_checkpoint(run_dir: RunDir) -> dict[str, Any]:
+    """The dict written by ``save_checkpoint``; a clear error if it cannot be read."""
+    import torch
+
+    from glx.errors import UsageError
+
+    path = run_dir / CHECKPOINT
+    try:
+        state = torch.load(path, weights_only=True)
+        if not isinstance(state, dict) or "iteration" not in state:
+            raise ValueError("not a glx checkpoint")
+        return state
+    except Exception as err:  # truncated, corrupt or foreign: refuse, never overwrite
+        raise UsageError(f"{path} cannot be read ({type(err).__name__}: {err}); it was left "
+                         "as it is: move it away and run with resume=false to start "
+                         "this run dir afresh") from None
+
+
+# -------------------------------------------------------------- reading runs
+class LoadedRun(NamedTuple):
+    """A finished (or interrupted) run, as ``glx.load_run`` returns it."""
+
+    system: System
+    model: DynamicsModel
+    config: DictConfig
+
+
+def load_run(run_dir: str | Path) -> LoadedRun:
+    """The system, the last fitted model and the resolved config of a run dir.
+
+    Example::
+
+        system, model, cfg = glx.load_run("outputs/runs/<time>_iglob_cartpole_seed0")
+        x, u = system.sample_states(5, gen), system.sample_actions(5, gen)
+        mean, var = model.predict(system.features(x), u)  # next GP states
+    """
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    from glx.models.base import DynamicsModel
+
+    run = RunDir(run_dir)
+    for name in (CONFIG, MODEL):
+        if not (run / name).is_file():
+            raise FileNotFoundError(f"{run.path} is not a finished glx run dir: no {name}")
+    cfg = OmegaConf.load(run / CONFIG)
+    return LoadedRun(instantiate(cfg.system), DynamicsModel.load(run / MODEL), cfg)
+
+
+def hydra_output_dir() -> Path:
+    """The run dir Hydra made for this job."""
+    from hydra.core.hydra_config import HydraConfig
+
+    return Path(HydraConfig.get().runtime.output_dir)
