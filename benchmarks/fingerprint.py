@@ -1,9 +1,13 @@
 """Do two checkouts compute the same numbers? Fingerprints of a fixed set of short runs.
 
     python benchmarks/fingerprint.py --out /tmp/fp-after  --write after.json
+    python benchmarks/fingerprint.py --python /tmp/before-venv/bin/python \
+        --out /tmp/fp-before --write before.json
     python benchmarks/fingerprint.py --compare before.json after.json
 
-Runs each case of ``CASES`` with ``python -m glx`` (this checkout, or ``--repo``),
+Runs each case of ``CASES`` with ``python -m glx`` of ``--python`` (default: this
+interpreter; for another checkout, the interpreter of a venv where that checkout is
+installed — ``PYTHONPATH`` alone would mix its code with this install's ``conf/``),
 then fingerprints it: every record of ``metrics.jsonl`` without what measures the
 machine (phase times, planner run times, ``wall_s``, ``peak_rss_mb``) and a SHA-256 of
 each array of ``data.npz``. ``--compare`` names every case and key that differ, so a
@@ -23,7 +27,8 @@ from typing import Any
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+from glx.outputs import DATA, METRICS, is_complete
+
 #: name -> overrides; every system, every method, the model options
 CASES: dict[str, list[str]] = {
     **{f"cartpole_{m}": [f"method={m}", "n_iter=2"]
@@ -53,21 +58,21 @@ def _strip(value: Any) -> Any:
 
 def fingerprint(run_dir: Path) -> dict[str, Any]:
     """The run's records (machine values left out) and the SHA-256 of its data arrays."""
-    lines = (run_dir / "metrics.jsonl").read_text().splitlines()
+    lines = (run_dir / METRICS).read_text().splitlines()  # raw: every key, as written
     records = [_strip(json.loads(line)) for line in lines if line.strip()]
-    with np.load(run_dir / "data.npz") as npz:
+    with np.load(run_dir / DATA) as npz:
         data = {k: hashlib.sha256(np.ascontiguousarray(npz[k]).tobytes()).hexdigest()
                 for k in sorted(npz.files)}
     return {"records": records, "data": data}
 
 
-def run_cases(repo: Path, out: Path, names: list[str]) -> dict[str, Any]:
-    env = {**os.environ, "MUJOCO_GL": "disable", "PYTHONPATH": str(repo)}
+def run_cases(python: str, out: Path, names: list[str]) -> dict[str, Any]:
+    env = {**os.environ, "MUJOCO_GL": "disable"}
     result = {}
     for name in names:
         run_dir = out / name
-        if not (run_dir / "metrics.jsonl").is_file():
-            cmd = [sys.executable, "-m", "glx", *CASES[name], "seed=0", "progress=false",
+        if not is_complete(run_dir):
+            cmd = [python, "-m", "glx", *CASES[name], "seed=0", "progress=false",
                    f"hydra.run.dir={run_dir}"]
             proc = subprocess.run(cmd, cwd=out, env=env, capture_output=True, text=True)
             if proc.returncode != 0:
@@ -98,7 +103,8 @@ def compare(before: dict[str, Any], after: dict[str, Any]) -> list[str]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--repo", type=Path, default=ROOT, help="the checkout to run")
+    parser.add_argument("--python", default=sys.executable,
+                        help="the interpreter whose glx runs the cases (default: this one)")
     parser.add_argument("--out", type=Path, help="run dirs (reused where complete)")
     parser.add_argument("--write", type=Path, help="write the fingerprints here (JSON)")
     parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
@@ -113,7 +119,7 @@ def main() -> None:
     if args.out is None or args.write is None:
         parser.error("--out and --write are needed to run the cases")
     args.out.mkdir(parents=True, exist_ok=True)
-    result = run_cases(args.repo.resolve(), args.out.resolve(), args.cases)
+    result = run_cases(args.python, args.out.resolve(), args.cases)
     args.write.write_text(json.dumps(result, indent=1))
 
 

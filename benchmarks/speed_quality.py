@@ -30,7 +30,7 @@ from pathlib import Path
 
 from runtime import TABLE_2  # the paper's Table 2 (benchmarks/runtime.py)
 
-from glx.outputs import RunDir, is_complete
+from glx.outputs import DATA, RunDir, is_complete
 
 ROOT = Path(__file__).resolve().parents[1]
 METHODS = tuple(TABLE_2["cartpole"])  # every method of Table 2
@@ -111,7 +111,7 @@ def fit_comparison(out: Path, seeds: list[int]) -> list[str]:
     worse = 0
     for m in METHODS:
         for s in seeds:
-            data = Transitions.load(out / "before" / f"{m}_seed{s}" / "data.npz")
+            data = Transitions.load(out / "before" / f"{m}_seed{s}" / DATA)
             row = {}
             for fitter in ("botorch", "batched"):
                 system, model, _, ev = build(glx.compose([f"model.fitter={fitter}"]))

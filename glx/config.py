@@ -16,7 +16,7 @@ from typing import Any
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, OmegaConf
 
-from glx.outputs import CHECKPOINT, HYDRA
+from glx.outputs import CHECKPOINT, HYDRA_CONFIG
 
 
 @dataclass
@@ -78,7 +78,7 @@ def hydra_subdir(output_dir: str, resume: Any) -> str | None:
     (and a refused resume changes nothing); any other launch writes ``.hydra``.
     """
     out = Path(output_dir)
-    if resume in (True, "auto") and ((out / HYDRA / "config.yaml").is_file()
+    if resume in (True, "auto") and ((out / HYDRA_CONFIG).is_file()
                                      or (out / CHECKPOINT).is_file()):
         return None
     return ".hydra"

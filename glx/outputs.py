@@ -42,6 +42,7 @@ if TYPE_CHECKING:
 CONFIG, DESCRIPTION, METRICS = "config.yaml", "run.json", "metrics.jsonl"
 TENSORBOARD, DATA, MODEL, CHECKPOINT = "tb", "data.npz", "model.pt", "checkpoint.pt"
 HYDRA = ".hydra"
+HYDRA_CONFIG = f"{HYDRA}/config.yaml"  # Hydra's copy of the launch's config
 #: the record families that hold one value per GP-state dimension (eqs. 20-24)
 DIMENSION_METRICS = ("onestep_rmse", "onestep_mape", "longterm_rmse", "longterm_mape")
 #: the record's one-number metrics (eqs. 25, 26)
@@ -219,7 +220,7 @@ class RunDir:
         """The run's config as a plain dict: glx's own resolved copy, else Hydra's."""
         from omegaconf import OmegaConf
 
-        for path in (self / CONFIG, self.path / HYDRA / "config.yaml"):
+        for path in (self / CONFIG, self / HYDRA_CONFIG):
             if path.is_file():
                 cfg = OmegaConf.load(path)
                 try:

@@ -70,20 +70,7 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[Record]:
     out.write_config(cfg)
     description = RunDescription.of(system, method, cfg.system_name, int(cfg.n_iter))
     out.write_description(description)
-    init_seed, method_seed = np.random.SeedSequence(int(cfg.seed)).generate_state(2)
-    method_gen = torch.Generator().manual_seed(int(method_seed))
-    data = Transitions(system.d_x, system.d_u)
-    if ckpt is not None:  # the data, the method's random state and the fitted model
-        data.load_state_dict(ckpt["data"])
-        method_gen.set_state(ckpt["method_generator"])
-        model = DynamicsModel.from_saved(ckpt["model"], str(out / CHECKPOINT))
-        log.info("resuming after iteration %d", ckpt["iteration"])
-    else:  # D_init: one random rollout from x0, shared by all methods of a seed
-        actions = system.sample_actions(int(cfg.rollout_length),
-                                        torch.Generator().manual_seed(int(init_seed)))
-        states, actions, _ = finite_prefix(system.rollout(actions), actions)
-        data.append(states, actions, 0)
-        data.save(out / DATA)
+    data, model, method_gen = _start_or_restore(cfg, out, system, model, ckpt)
     done = 0 if ckpt is None else int(ckpt["iteration"])
     logger = RunLogger(out, keep_before=None if ckpt is None else done + 1,
                        hparams=config_hparams(cfg))
@@ -108,6 +95,32 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[Record]:
     n = len(logger.records)
     log.info("run dir: %s (%d iteration%s done)", out.path, n, "" if n == 1 else "s")
     return logger.records
+
+
+def _start_or_restore(cfg: DictConfig, out: RunDir, system: System, model: DynamicsModel,
+                      ckpt: dict[str, Any] | None
+                      ) -> tuple[Transitions, DynamicsModel, torch.Generator]:
+    """The data, the model and the method's generator a run starts its loop with.
+
+    A fresh run collects D_init: one random rollout from x0, drawn from the seed
+    alone, so every method of a seed shares it. A resumed run restores the data,
+    the method's random state and the fitted model of its checkpoint.
+    """
+    init_seed, method_seed = np.random.SeedSequence(int(cfg.seed)).generate_state(2)
+    method_gen = torch.Generator().manual_seed(int(method_seed))
+    data = Transitions(system.d_x, system.d_u)
+    if ckpt is not None:
+        data.load_state_dict(ckpt["data"])
+        method_gen.set_state(ckpt["method_generator"])
+        model = DynamicsModel.from_saved(ckpt["model"], str(out / CHECKPOINT))
+        log.info("resuming after iteration %d", ckpt["iteration"])
+    else:
+        actions = system.sample_actions(int(cfg.rollout_length),
+                                        torch.Generator().manual_seed(int(init_seed)))
+        states, actions, _ = finite_prefix(system.rollout(actions), actions)
+        data.append(states, actions, 0)
+        data.save(out / DATA)
+    return data, model, method_gen
 
 
 class _Clock(NamedTuple):

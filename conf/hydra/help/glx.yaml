@@ -9,8 +9,9 @@ header: |-
   long-term RMSE/MAPE, exploration ratio, entropy sum of the explored trajectory).
 footer: |-
   Outputs: one run dir per run, outputs/runs/<time>_<method>_<system>_seed<k>/
-  (sweeps: outputs/multirun/<date>/<time>/<job>_...), holding config.yaml,
-  metrics.jsonl, tb/ (TensorBoard), data.npz, model.pt and checkpoint.pt.
+  (sweeps: outputs/multirun/<date>/<time>/<job>_...), holding config.yaml, run.json
+  (what the run is, how it ended), metrics.jsonl, tb/ (TensorBoard), data.npz,
+  model.pt and checkpoint.pt (glx.outputs).
   Aggregate a sweep:  python -m glx.report outputs/multirun/<date>/<time> [--out DIR]
                       (report.md, CSVs and the paper's figures per system)
   Read a run back:    glx.load_run(run_dir) -> (system, model, config)
@@ -29,7 +30,7 @@ template: |-
     system.task=cartpole/swingup           with system=dmc: a dm_control suite task (list: all)
     seed=3                                 D_init, restarts and torch's seed
     n_iter=4 rollout_length=41             iterations; actions per iteration
-    horizons.iglob.M=31 horizons.iglob.T=10  Table 1's horizons for a method
+    method.M=31 method.T=10                the method's horizons (Table 1; conf/horizons/)
     model.drop_invariant=true              leave invariant dims (cart-pole y) out of the GP input
     model.target=delta                     predict x_{t+1} - x_t
     planner.restarts=8 planner.maxiter=200  L-BFGS-B planner

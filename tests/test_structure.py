@@ -1,0 +1,111 @@
+"""The architecture as rules the code must keep: layers, one home per fact, small parts."""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+GLX = ROOT / "glx"
+MAX_FILE, MAX_FUNCTION = 400, 60
+#: package -> the glx packages and modules it must never import (imports only go down)
+FORBIDDEN = {
+    "glx.systems": ("glx.models", "glx.planning", "glx.methods", "glx.evaluation", "glx.run",
+                    "glx.report", "glx.build"),
+    "glx.models": ("glx.systems", "glx.planning", "glx.methods", "glx.evaluation", "glx.run",
+                   "glx.report", "glx.build"),
+    "glx.planning": ("glx.systems", "glx.methods", "glx.evaluation", "glx.run", "glx.report"),
+    "glx.evaluation": ("glx.planning", "glx.methods", "glx.run", "glx.report"),
+    "glx.methods": ("glx.evaluation", "glx.run", "glx.report"),
+    # the report reads run dirs through glx.outputs and never rebuilds a run's parts
+    "glx.report": ("glx.systems", "glx.models", "glx.planning", "glx.methods",
+                   "glx.evaluation", "glx.run", "glx.build"),
+}
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for path in sorted(GLX.rglob("*.py")):
+        parts = path.relative_to(ROOT).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        out[name] = path
+    return out
+
+
+def _imports(path: Path) -> set[str]:
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.add(node.module)
+    return found
+
+
+@pytest.mark.parametrize("package", sorted(FORBIDDEN))
+def test_imports_only_go_down(package):
+    bad = {}
+    for name, path in _modules().items():
+        if name == package or name.startswith(package + "."):
+            hits = sorted(i for i in _imports(path)
+                          if any(i == f or i.startswith(f + ".") for f in FORBIDDEN[package]))
+            if hits:
+                bad[name] = hits
+    assert not bad, f"{package} imports what lies above it: {bad}"
+
+
+def test_files_and_functions_stay_small():
+    too_long = []
+    for name, path in _modules().items():
+        source = path.read_text()
+        if len(source.splitlines()) > MAX_FILE:
+            too_long.append(f"{name}: {len(source.splitlines())} lines")
+        for node in ast.walk(ast.parse(source)):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                n = node.end_lineno - node.lineno + 1
+                if n > MAX_FUNCTION:
+                    too_long.append(f"{name}.{node.name}: {n} lines")
+    assert not too_long, (f"over {MAX_FILE} lines a file or {MAX_FUNCTION} a function: "
+                          f"{too_long}")
+
+
+def test_run_dir_file_names_have_one_home():
+    """Only glx.outputs spells the run dir's file names (everything else imports them)."""
+    from glx import outputs
+
+    names = [outputs.CONFIG, outputs.DESCRIPTION, outputs.METRICS, outputs.DATA,
+             outputs.MODEL, outputs.CHECKPOINT]
+    pattern = re.compile("|".join(rf"[\"']{re.escape(n)}[\"']" for n in names))
+    spelled = [f"{p.relative_to(ROOT)}:{i}" for p in [*GLX.rglob("*.py"),
+                                                       *(ROOT / "benchmarks").glob("*.py")]
+               if p.name != "outputs.py"
+               for i, line in enumerate(p.read_text().splitlines(), 1) if pattern.search(line)]
+    assert not spelled, f"run-dir file names spelled outside glx/outputs.py: {spelled}"
+
+
+def test_record_families_are_record_fields():
+    import dataclasses
+
+    from glx.outputs import DIMENSION_METRICS, SCALAR_METRICS, Record
+    from glx.report.tables import TITLES
+
+    fields = {f.name for f in dataclasses.fields(Record)}
+    assert set(DIMENSION_METRICS) | set(SCALAR_METRICS) <= fields
+    assert set(TITLES) == set(DIMENSION_METRICS) | set(SCALAR_METRICS)
+
+
+def test_the_method_list_comes_from_conf():
+    """Every conf/method/ option is listed once, in the order its class gives."""
+    from glx.methods.catalog import method_class, method_names
+
+    names = method_names()
+    assert sorted(names) == sorted(p.stem for p in (ROOT / "conf" / "method").glob("*.yaml"))
+    orders = [method_class(n).order for n in names]
+    assert orders == sorted(orders) and names[0] == "random"
+    for n in names:
+        cls = method_class(n)
+        assert cls.label == n and cls.family in ("baseline", "separate", "information",
+                                                 "global-local")
