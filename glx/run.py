@@ -11,6 +11,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import torch
 from omegaconf import DictConfig
+from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 from glx.build import build
@@ -48,15 +49,26 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[Record]:
     (default: the Hydra run dir). ``resume=true|auto`` continues a checkpoint.
     SIGINT/SIGTERM end it after saving what it collected (``RunInterrupted``).
     ``cfg`` itself is left as it was: the run works on a copy.
+
+    ``torch_threads`` caps torch's intra-op threads and, for the run, the BLAS
+    library's threads (``threadpoolctl``): scipy's L-BFGS-B (the planner's and the
+    fit's) makes thousands of tiny BLAS calls, and an idle-spinning OpenBLAS thread
+    pool made each call ~100x slower (a 40-variable L-BFGS-B step: 6.7 ms with the
+    default threads, 0.05 ms with one; the same numbers either way).
     """
+    threads = cfg.get("torch_threads")
+    if threads:
+        torch.set_num_threads(int(threads))
+    with threadpool_limits(limits=int(threads) if threads else None, user_api="blas"):
+        return _run(copy.deepcopy(cfg), output_dir)
+
+
+def _run(cfg: DictConfig, output_dir: str | Path | None) -> list[Record]:
     start_time = time.perf_counter()
-    cfg = copy.deepcopy(cfg)
     out = RunDir(output_dir if output_dir is not None else hydra_output_dir())
     resume_mode(cfg.resume)  # a bad value is refused before the build
     torch.manual_seed(int(cfg.seed))
     np.random.seed(int(cfg.seed) % 2**32)
-    if cfg.get("torch_threads"):
-        torch.set_num_threads(int(cfg.torch_threads))
     system, model, method, evaluator = build(cfg)
     # what the system worked out itself (estimated velocity limits) joins the config,
     # so config.yaml records it and a resumed launch compares equal

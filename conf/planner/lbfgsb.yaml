@@ -5,3 +5,6 @@ maxiter: 200
 ftol: 1.0e-9
 gtol: 1.0e-6
 maxcor: 10
+least_squares: lbfgsb   # steering (eqs. 14, 18): lm (bounded Levenberg-Marquardt) | lbfgsb
+lm_restarts: 4      # LM starts: zero actions first, then uniform random ones
+lm_maxiter: 100     # LM iterations per start

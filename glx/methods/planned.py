@@ -9,8 +9,13 @@ from torch import Tensor
 
 from glx.methods.base import Method, check_horizon
 from glx.models.base import DynamicsModel
-from glx.planning.base import Planner, PlanResult
-from glx.planning.objectives import point_entropy, reach_cost, trajectory_entropy
+from glx.planning.base import Planner, PlanResult, SumOfSquares
+from glx.planning.objectives import (
+    point_entropy,
+    reach_cost,
+    reach_residuals,
+    trajectory_entropy,
+)
 from glx.systems.base import System
 from glx.types import DTYPE
 
@@ -122,13 +127,18 @@ class PlannedMethod(Method):
         f0 = system.features(system.x0)
         f_target = system.features(target).detach()
 
-        def objective(z: Tensor) -> Tensor:
+        def cost(z: Tensor) -> Tensor:
             return reach_cost(model, f0.expand(len(z), -1), z.reshape(len(z), M, -1),
                               f_target, Q, R, Q_T)
 
+        def residuals(z: Tensor) -> tuple[Tensor, Tensor]:
+            return reach_residuals(model, f0.expand(len(z), -1), z.reshape(len(z), M, -1),
+                                   f_target, Q, R, Q_T)
+
         lower, upper = self._action_box(system, M)
         zero = torch.zeros(1, lower.numel(), dtype=DTYPE)
-        res = self.planner.minimize(objective, lower, upper, gen, initial=zero)
+        res = self.planner.minimize_squares(SumOfSquares(cost, residuals), lower, upper, gen,
+                                            initial=zero)
         return res.x.reshape(M, -1), res
 
 

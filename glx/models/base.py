@@ -148,6 +148,31 @@ class DynamicsModel(ABC):
             states.append(f)
         return torch.stack(states, dim=1), torch.stack(variances, dim=1) if variance else None
 
+    def mean_rollout_jacobian(self, f0: Tensor, actions: Tensor) -> tuple[Tensor, Tensor]:
+        """The mean rollout (eq. 15) and its Jacobian in the actions, for least squares.
+
+        This default differentiates ``mean_rollout`` by reverse mode, one output at a
+        time (rows are independent, so one pass serves the whole batch); a model with
+        cheaper derivatives overrides it.
+
+        Args:
+            f0: start GP states, `b x d_f`; actions: `b x H x d_u`.
+
+        Returns:
+            ``(states, jac)``: `b x (H+1) x d_f` and `b x (H+1) x d_f x (H d_u)`, where
+            ``jac[:, t, i, s * d_u + k] = d x_t[i] / d u_s[k]``.
+        """
+        b, horizon, d_u = actions.shape
+        with torch.enable_grad():
+            a = actions.detach().clone().requires_grad_(True)
+            states, _ = self.mean_rollout(f0.detach(), a, variance=False)
+            flat = states.sum(0).reshape(-1)
+            rows = [torch.autograd.grad(v, a, retain_graph=True, allow_unused=True,
+                                        materialize_grads=True)[0].reshape(b, -1)
+                    for v in flat]
+        jac = torch.stack(rows, dim=1).reshape(b, horizon + 1, -1, horizon * d_u)
+        return states.detach(), jac
+
     # ----------------------------------------------------------- persistence
     @abstractmethod
     def state(self) -> dict[str, Any]:

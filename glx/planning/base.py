@@ -10,6 +10,21 @@ import torch
 from torch import Tensor
 
 Objective = Callable[[Tensor], Tensor]
+#: ``x`` (`b x n`) -> residuals `b x m` and their Jacobian `b x m x n`
+Residuals = Callable[[Tensor], tuple[Tensor, Tensor]]
+
+
+@dataclass(frozen=True)
+class SumOfSquares:
+    """A problem whose objective is a sum of squares: ``cost(x) = |r(x)|^2``.
+
+    Attributes:
+        cost: the objective, `b x n` -> `b`, differentiable by autograd.
+        residuals: ``r(x)`` and its Jacobian, for solvers that use the structure.
+    """
+
+    cost: Objective
+    residuals: Residuals
 
 
 @dataclass(frozen=True)
@@ -47,7 +62,13 @@ class Planner(ABC):
     """Minimises ``objective`` over a box with several restarts; the best restart wins.
 
     Contract: ``objective`` maps a batch of decision vectors `b x n` to a `(b)`
-    tensor, each row independent of the others, differentiable by autograd.
+    tensor, each row independent of the others, differentiable by autograd. A
+    sum-of-squares problem (steering, eqs. 14 and 18) goes to ``minimize_squares``,
+    which by default minimises its ``cost`` like any objective; a planner may use
+    the residuals' structure instead.
+
+    **What a planner receives.** Only the keys of its own config,
+    ``conf/planner/<name>.yaml``; a method gets the built planner.
     """
 
     @abstractmethod
@@ -59,3 +80,9 @@ class Planner(ABC):
             initial: optional starting points `k x n` that replace the first ``k``
                 random restarts.
         """
+
+    def minimize_squares(self, problem: SumOfSquares, lower: Tensor, upper: Tensor,
+                         generator: torch.Generator, initial: Tensor | None = None
+                         ) -> PlanResult:
+        """Minimise ``problem.cost`` over the box (default: as any objective)."""
+        return self.minimize(problem.cost, lower, upper, generator, initial)

@@ -11,19 +11,24 @@ from torch import Tensor
 
 from glx.errors import PlanningError
 from glx.optim import minimize_batched
-from glx.planning.base import Objective, Planner, PlanResult
+from glx.planning.base import Objective, Planner, PlanResult, SumOfSquares
+from glx.planning.least_squares import solve_bounded
 from glx.types import DTYPE
 
 log = logging.getLogger(__name__)
 
 
 class LbfgsbPlanner(Planner):
-    """L-BFGS-B on a torch objective, all restarts solved in lock-step.
+    """L-BFGS-B on a torch objective, all restarts solved together; sums of squares
+    (steering) by bounded Levenberg-Marquardt.
 
     botorch's ``fmin_l_bfgs_b_batched`` runs one independent L-BFGS-B per restart
     (own line search, own curvature memory, own stopping test) and evaluates the
     still-running ones in a single batched call, which is what a shooting
     objective vectorised over restarts wants. Gradients come from autograd.
+    A ``SumOfSquares`` problem is solved by ``glx.planning.least_squares`` from
+    ``lm_restarts`` starts (``least_squares="lm"``) or like any objective
+    (``"lbfgsb"``, the paper's formulation of glx < 0.2).
 
     Args:
         restarts: random starting points, uniform in the box.
@@ -31,27 +36,31 @@ class LbfgsbPlanner(Planner):
         ftol: relative decrease of the objective below which a restart stops.
         gtol: projected-gradient norm below which a restart stops.
         maxcor: L-BFGS memory.
+        least_squares: ``lm`` or ``lbfgsb``: the solver of sum-of-squares problems.
+        lm_restarts, lm_maxiter: starts (the given initial points first, then
+            uniform random ones) and iterations per start of the LM solver.
     """
 
     def __init__(self, *, restarts: int = 8, maxiter: int = 200, ftol: float = 1e-9,
-                 gtol: float = 1e-6, maxcor: int = 10) -> None:
-        if int(restarts) < 1 or int(maxiter) < 1:
-            raise ValueError(f"planner.restarts and planner.maxiter must be >= 1, got "
-                             f"{restarts} and {maxiter}")
+                 gtol: float = 1e-6, maxcor: int = 10, least_squares: str = "lm",
+                 lm_restarts: int = 4, lm_maxiter: int = 100) -> None:
+        for name, value in (("restarts", restarts), ("maxiter", maxiter),
+                            ("lm_restarts", lm_restarts), ("lm_maxiter", lm_maxiter)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"planner.{name} must be an integer >= 1, got {value!r}")
+        if least_squares not in ("lm", "lbfgsb"):
+            raise ValueError(f"planner.least_squares must be lm or lbfgsb, got "
+                             f"{least_squares!r}")
         self.restarts, self.maxiter = int(restarts), int(maxiter)
         self.ftol, self.gtol, self.maxcor = float(ftol), float(gtol), int(maxcor)
+        self.least_squares = least_squares
+        self.lm_restarts, self.lm_maxiter = int(lm_restarts), int(lm_maxiter)
 
     def minimize(self, objective: Objective, lower: Tensor, upper: Tensor,
                  generator: torch.Generator, initial: Tensor | None = None) -> PlanResult:
         start = time.perf_counter()
         lower, upper = lower.to(DTYPE), upper.to(DTYPE)
-        if not bool((lower <= upper).all()):
-            raise ValueError("planner bounds need lower <= upper")
-        x0 = lower + (upper - lower) * torch.rand(self.restarts, lower.numel(),
-                                                  generator=generator, dtype=DTYPE)
-        if initial is not None:
-            k = min(len(initial), self.restarts)
-            x0[:k] = torch.maximum(torch.minimum(initial[:k], upper), lower)
+        x0 = _starts(self.restarts, lower, upper, generator, initial)
 
         def func(x: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             return _value_and_grad(objective, torch.from_numpy(x))
@@ -68,6 +77,39 @@ class LbfgsbPlanner(Planner):
             iterations=torch.tensor([int(r["nit"]) for r in results]),
             converged=torch.tensor([int(r["status"]) == 0 for r in results]),
             runtime=time.perf_counter() - start)
+
+
+    def minimize_squares(self, problem: SumOfSquares, lower: Tensor, upper: Tensor,
+                         generator: torch.Generator, initial: Tensor | None = None
+                         ) -> PlanResult:
+        if self.least_squares == "lbfgsb":
+            return self.minimize(problem.cost, lower, upper, generator, initial)
+        start = time.perf_counter()
+        lower, upper = lower.to(DTYPE), upper.to(DTYPE)
+        x0 = _starts(self.lm_restarts, lower, upper, generator, initial)
+        with torch.no_grad():
+            res = solve_bounded(problem.residuals, x0, lower, upper, maxiter=self.lm_maxiter)
+        if not bool(torch.isfinite(res.cost).any()):
+            raise PlanningError(f"none of the {self.lm_restarts} starts reached a finite "
+                                "sum of squares")
+        cost = torch.where(torch.isfinite(res.cost), res.cost, torch.inf)
+        best = int(torch.argmin(cost))
+        return PlanResult(x=res.x[best].clone(), fval=float(cost[best]), fvals=cost,
+                          iterations=res.iterations, converged=res.converged,
+                          runtime=time.perf_counter() - start)
+
+
+def _starts(n: int, lower: Tensor, upper: Tensor, generator: torch.Generator,
+            initial: Tensor | None) -> Tensor:
+    """``n`` starting points uniform in the box, the first ones replaced by ``initial``."""
+    if not bool((lower <= upper).all()):
+        raise ValueError("planner bounds need lower <= upper")
+    x0 = lower + (upper - lower) * torch.rand(n, lower.numel(), generator=generator,
+                                              dtype=DTYPE)
+    if initial is not None:
+        k = min(len(initial), n)
+        x0[:k] = torch.maximum(torch.minimum(initial[:k], upper), lower)
+    return x0
 
 
 def _value_and_grad(objective: Objective, x: Tensor) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,66 @@
+"""The bounded Levenberg-Marquardt solver against scipy's least-squares solvers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from scipy.optimize import least_squares, lsq_linear
+
+from glx.planning.least_squares import solve_bounded
+
+D = torch.float64
+
+
+def _linear(a: torch.Tensor, y: torch.Tensor):
+    def residuals(x):
+        r = x @ a.T - y
+        return r, a.expand(len(x), *a.shape)
+    return residuals
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_bounded_linear_least_squares_matches_scipy(seed):
+    gen = torch.Generator().manual_seed(seed)
+    a = torch.randn(12, 5, generator=gen, dtype=D)
+    y = 3 * torch.randn(12, generator=gen, dtype=D)
+    lo, hi = -torch.ones(5, dtype=D), torch.ones(5, dtype=D)
+    ref = lsq_linear(a.numpy(), y.numpy(), bounds=(lo.numpy(), hi.numpy()), tol=1e-14)
+    x0 = lo + (hi - lo) * torch.rand(3, 5, generator=gen, dtype=D)
+    res = solve_bounded(_linear(a, y), x0, lo, hi, maxiter=200)
+    for k in range(3):
+        np.testing.assert_allclose(res.x[k].numpy(), ref.x, atol=1e-7)
+        assert float(res.cost[k]) == pytest.approx(2 * ref.cost, rel=1e-9)
+    assert bool(res.converged.all()) and bool((res.iterations < 200).all())
+
+
+def _rosenbrock(x):
+    r = torch.stack([10 * (x[:, 1] - x[:, 0] ** 2), 1 - x[:, 0]], dim=-1)
+    jac = torch.zeros(len(x), 2, 2, dtype=x.dtype)
+    jac[:, 0, 0], jac[:, 0, 1], jac[:, 1, 0] = -20 * x[:, 0], 10.0, -1.0
+    return r, jac
+
+
+@pytest.mark.parametrize("upper, expected", [(2.0, [1.0, 1.0]), (0.5, [0.5, 0.25])])
+def test_nonlinear_with_an_active_bound_matches_scipy_trf(upper, expected):
+    lo = torch.tensor([-2.0, -2.0], dtype=D)
+    hi = torch.tensor([upper, 2.0], dtype=D)
+    x0 = torch.tensor([[-1.2, 1.0], [0.0, -1.5], [1.9 if upper > 1 else 0.4, 1.9]], dtype=D)
+    res = solve_bounded(_rosenbrock, x0, lo, hi, maxiter=300)
+    ref = least_squares(lambda v: _rosenbrock(torch.tensor(v)[None])[0][0].numpy(),
+                        x0[0].numpy(), bounds=(lo.numpy(), hi.numpy()), method="trf",
+                        xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    np.testing.assert_allclose(ref.x, expected, atol=1e-6)
+    for k in range(3):
+        np.testing.assert_allclose(res.x[k].numpy(), expected, atol=1e-6)
+        assert float(res.cost[k]) <= 2 * ref.cost + 1e-12
+
+
+def test_restarts_are_independent_problems():
+    lo, hi = -2 * torch.ones(2, dtype=D), 2 * torch.ones(2, dtype=D)
+    x0 = torch.tensor([[-1.2, 1.0], [0.3, 0.3], [1.5, -1.0]], dtype=D)
+    together = solve_bounded(_rosenbrock, x0, lo, hi)
+    for k in range(3):
+        alone = solve_bounded(_rosenbrock, x0[k:k + 1], lo, hi)
+        assert torch.equal(alone.x[0], together.x[k])
+        assert int(alone.iterations[0]) == int(together.iterations[k])
