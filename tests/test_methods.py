@@ -7,6 +7,7 @@ import torch
 from hydra.utils import instantiate
 
 from glx.build import build
+from glx.planning.base import Planner
 from glx.systems.base import System
 
 METHODS = ["random", "sepa", "info", "glob", "iglob"]
@@ -72,8 +73,9 @@ def test_horizons_are_overridable(small_cfg):
     assert (meth.M, meth.T) == (6, 2)
 
 
-class _RecordingPlanner:
-    """Returns a fixed random point of the box and records every problem it was given."""
+class _RecordingPlanner(Planner):
+    """Returns a fixed random point of the box and records every problem it was given
+    (a sum of squares through the base class's ``minimize_squares``: its cost)."""
 
     def __init__(self):
         self.calls = []
