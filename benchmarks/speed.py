@@ -24,8 +24,9 @@ import gpytorch  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from glx.models import ExactGPModel, model_kwargs  # noqa: E402
-from glx.models.exact_gp import exact_settings  # noqa: E402
+from glx.build import model_kwargs  # noqa: E402
+from glx.models import ExactGPModel  # noqa: E402
+from glx.models.gpytorch_reference import exact_settings, fitted_gpytorch_model  # noqa: E402
 from glx.systems import CartPole, Reacher2  # noqa: E402
 
 
@@ -52,10 +53,7 @@ def fitted_cartpole_gp(n: int) -> tuple[CartPole, ExactGPModel]:
 def bench_predictor(repeats: int) -> list[str]:
     torch.set_num_threads(1)
     sys, model = fitted_cartpole_gp(205)
-    tf, tu, tf_next = model._data
-    ys = (model._targets(tf, tf_next) / model.y_scale).T.contiguous()
-    gp = model._gpytorch_model(model._inputs(tf, tu), ys,
-                               (model.lengthscale, model.outputscale, model.noise))
+    gp = fitted_gpytorch_model(model)
     gp.eval()
     f0 = sys.features(sys.x0).expand(8, -1)
     acts = torch.zeros(8, 41, 1, dtype=torch.float64, requires_grad=True)
@@ -75,7 +73,7 @@ def bench_predictor(repeats: int) -> list[str]:
         f, total = f0, 0.0
         with exact_settings(), gpytorch.settings.fast_pred_var(False):
             for t in range(41):
-                z = model._inputs(f, acts[:, t])
+                z = model.input_transform(torch.cat([f, acts[:, t]], -1))
                 post = gp(z.expand(5, *z.shape))
                 mean = post.mean.T * model.y_scale
                 f = mean

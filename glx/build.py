@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
+import torch
 from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig
@@ -12,8 +13,9 @@ from omegaconf.errors import MissingMandatoryValue
 from glx.errors import UsageError
 from glx.evaluation import Evaluator
 from glx.methods.base import Method
-from glx.models.base import DynamicsModel, model_kwargs
+from glx.models.base import DynamicsModel
 from glx.systems.base import System
+from glx.types import DTYPE
 
 
 class Components(NamedTuple):
@@ -36,6 +38,16 @@ def _make(cfg: DictConfig, key: str, **kwargs: Any) -> Any:
         if isinstance(cause, ValueError | FileNotFoundError):
             raise UsageError(f"{key} ({cfg[key]._target_}): {cause}") from None
         raise
+
+
+def model_kwargs(system: System) -> dict[str, Any]:
+    """The constructor keywords every model receives from its system (see ``DynamicsModel``)."""
+    lo, hi = system.feature_bounds()
+    return {"input_low": torch.cat([lo, system.u_min]).to(DTYPE).tolist(),
+            "input_high": torch.cat([hi, system.u_max]).to(DTYPE).tolist(),
+            "d_f": system.d_f,
+            "invariant_dims": [system.feature_names.index(n)
+                               for n in system.invariant_features]}
 
 
 def build(cfg: DictConfig) -> Components:

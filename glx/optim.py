@@ -12,7 +12,6 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 import torch
-from botorch.optim.batched_lbfgs_b import fmin_l_bfgs_b_batched
 from torch import Tensor
 
 NONFINITE = 1e30  # what L-BFGS-B sees where the objective is NaN or infinite
@@ -41,6 +40,10 @@ def minimize_batched(func: BatchFunc, x0: np.ndarray, bounds: Sequence[tuple[flo
         bad = ~(np.isfinite(f) & np.isfinite(g).all(-1))
         f[bad], g[bad] = NONFINITE, 0.0
         return f, g
+
+    # imported here: importing botorch (and with it gpytorch) takes about half a
+    # second, which building and checking a run's components need not wait for
+    from botorch.optim.batched_lbfgs_b import fmin_l_bfgs_b_batched
 
     xs, fs, results = fmin_l_bfgs_b_batched(
         safe, x0, bounds=list(bounds), maxiter=maxiter, factr=None, ftol=ftol, pgtol=gtol,

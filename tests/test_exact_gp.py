@@ -5,7 +5,9 @@ from __future__ import annotations
 import pytest
 import torch
 
-from glx.models import DynamicsModel, ExactGPModel, ExactPredictor, model_kwargs
+from glx.build import model_kwargs
+from glx.models import DynamicsModel, ExactGPModel, ExactPredictor
+from glx.models import gpytorch_reference as ref_gp
 from glx.systems import CartPole
 
 D = torch.float64
@@ -62,7 +64,7 @@ def test_fast_predictor_matches_gpytorch_posterior(target):
         model = _model(sys, target=target, noise_bounds=(floor, 0.1))
         model.fit(f, u, f_next)
         mean, var = model.predictor(torch.cat([fq, uq], -1))
-        ref_mean, ref_var = model.reference_posterior(fq, uq)  # in the GP's scaled units
+        ref_mean, ref_var = ref_gp.reference_posterior(model, fq, uq)  # GP's scaled units
         s = model.y_scale
         torch.testing.assert_close(mean / s, ref_mean, rtol=0, atol=1e-8)
         torch.testing.assert_close(var / s**2, ref_var, rtol=0, atol=1e-8)
@@ -89,12 +91,10 @@ def test_log_likelihood_is_eq3_and_the_fit_raises_it():
     from gpytorch.mlls import ExactMarginalLogLikelihood
     from torch.distributions import MultivariateNormal
 
-    from glx.models.exact_gp import exact_settings
     sys, f, u, f_next = _data(50)
     model = _model(sys)
     report = model.fit(f, u, f_next)
-    z = model._inputs(f, u)
-    y = (model._targets(f, f_next) / model.y_scale).T
+    z, y = ref_gp.gp_data(model)
     ls, sf2, sn2 = model.lengthscale, model.outputscale, model.noise
     for j in range(len(sf2)):
         d = (z[:, None, :] - z[None, :, :]) / ls[j]
@@ -103,9 +103,9 @@ def test_log_likelihood_is_eq3_and_the_fit_raises_it():
         # K's condition number reaches ~1e9 at the noise floor: the two kernel
         # computations (centred expansion vs differences) agree to ~1e-9 in log|K|
         assert float(model.predictor.log_likelihood[j]) == pytest.approx(float(ref), rel=1e-8)
-    gp = model._gpytorch_model(z, y.contiguous(), (ls, sf2, sn2))
+    gp = ref_gp.fitted_gpytorch_model(model)
     gp.train()
-    with exact_settings():
+    with ref_gp.exact_settings():
         out = gp(*gp.train_inputs)
         total = ExactMarginalLogLikelihood(gp.likelihood, gp)(out, gp.train_targets)
     # GPyTorch's own path (its Cholesky of the same K, condition number up to ~1e9
@@ -143,6 +143,11 @@ def test_save_load_predicts_identically(tmp_path):
     for a, b in zip(model.predict(fq, uq), loaded.predict(fq, uq), strict=True):
         assert torch.equal(a, b)
     assert loaded.ignored_inputs == (0,) and loaded.target == "delta"
+    for a, b, c in zip(model.train_data, loaded.train_data, (f, u, f_next), strict=True):
+        assert torch.equal(a, b) and torch.equal(a, c)
+    assert torch.equal(loaded.y_scale, model.outcome_transform.scale)
+    with pytest.raises(RuntimeError, match="before fit"):
+        _model(sys).train_data  # noqa: B018
 
 
 def test_drop_invariant_makes_predictions_independent_of_y():
@@ -169,17 +174,18 @@ def test_bad_model_options(kw, match):
 
 
 
-@pytest.mark.parametrize("fitter, target", [("batched", "maximise_mll"),
-                                             ("botorch", "fit_gpytorch_mll")])
-def test_a_failed_fit_keeps_the_run_alive(monkeypatch, caplog, fitter, target):
-    from botorch.exceptions.errors import ModelFittingError
+@pytest.mark.parametrize("fitter, module, target", [
+    ("batched", "glx.models.exact_gp", "maximise_mll"),
+    ("botorch", "glx.models.gpytorch_reference", "fit_gpytorch_mll")])
+def test_a_failed_fit_keeps_the_run_alive(monkeypatch, caplog, fitter, module, target):
+    import importlib
 
-    import glx.models.exact_gp as eg
+    from botorch.exceptions.errors import ModelFittingError
 
     def fail(*args, **kwargs):
         raise ModelFittingError("All attempts to fit the model have failed.")
 
-    monkeypatch.setattr(eg, target, fail)
+    monkeypatch.setattr(importlib.import_module(module), target, fail)
     sys, f, u, f_next = _data(30)
     model = _model(sys, fitter=fitter)
     with caplog.at_level("WARNING"):
@@ -195,12 +201,11 @@ def test_line_search_stops_count_as_a_finished_fit():
 
     from botorch.exceptions.warnings import OptimizationWarning
 
-    from glx.models.exact_gp import _resolve_optimizer_warning
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         warnings.warn("ABNORMAL_TERMINATION_IN_LNSRCH", OptimizationWarning, stacklevel=1)
         warnings.warn("something else", UserWarning, stacklevel=1)
-    assert [_resolve_optimizer_warning(w) for w in caught] == [True, False]
+    assert [ref_gp.resolve_optimizer_warning(w) for w in caught] == [True, False]
 
 
 @pytest.mark.parametrize("variance", [True, False])

@@ -7,7 +7,9 @@ import math
 import pytest
 import torch
 
-from glx.models import ExactGPModel, model_kwargs
+from glx.build import model_kwargs
+from glx.models import ExactGPModel
+from glx.models import gpytorch_reference as ref_gp
 from glx.models.mll import log_marginal_likelihood, maximise_mll, mll_and_grad
 from glx.systems import CartPole
 
@@ -26,20 +28,17 @@ def _problem(n=60, d=3, b=4, seed=0):
 def test_eq3_matches_gpytorch_exact_marginal_log_likelihood():
     from gpytorch.mlls import ExactMarginalLogLikelihood
 
-    from glx.models.exact_gp import exact_settings
     sys_ = CartPole()
     gen = torch.Generator().manual_seed(1)
     a = sys_.sample_actions(80, gen)
     f = sys_.features(sys_.rollout(a))
     model = ExactGPModel(**model_kwargs(sys_), noise_bounds=(1e-4, 0.1))
     model.fit(f[:-1], a, f[1:])
-    z = model._inputs(f[:-1], a)
-    y = (model._targets(f[:-1], f[1:]) / model.y_scale).T.contiguous()
-    hyper = (model.lengthscale, model.outputscale, model.noise)
-    ours = log_marginal_likelihood(z, y, *hyper)
-    gp = model._gpytorch_model(z, y, hyper)
+    z, y = ref_gp.gp_data(model)
+    ours = log_marginal_likelihood(z, y, model.lengthscale, model.outputscale, model.noise)
+    gp = ref_gp.fitted_gpytorch_model(model)
     gp.train()
-    with exact_settings():
+    with ref_gp.exact_settings():
         ref = ExactMarginalLogLikelihood(gp.likelihood, gp)(gp(*gp.train_inputs), y) * len(z)
     torch.testing.assert_close(ours, ref.detach(), rtol=1e-10, atol=0)
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from glx.models import ExactGPModel, model_kwargs
+from glx.build import model_kwargs
+from glx.models import ExactGPModel
 from glx.planning import (
     LbfgsbPlanner,
     point_entropy,

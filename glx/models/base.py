@@ -7,16 +7,13 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import torch
 from torch import Tensor
 
 from glx.io import atomic_write
-from glx.types import DTYPE, as_tensor
-
-if TYPE_CHECKING:
-    from glx.systems.base import System
+from glx.types import as_tensor
 
 
 def gaussian_entropy(var: Tensor) -> Tensor:
@@ -39,9 +36,9 @@ class DynamicsModel(ABC):
     """One-step model ``f(x_t, u_t) -> x_{t+1}`` in GP-state coordinates (paper §II.A).
 
     **What a model receives.** The run builds a model as
-    ``instantiate(cfg.model, **model_kwargs(system))``: the keys of its own config
-    (``conf/model/<name>.yaml``) plus the sizes only the system knows, which this
-    base class's constructor takes and checks:
+    ``instantiate(cfg.model, **glx.build.model_kwargs(system))``: the keys of its
+    own config (``conf/model/<name>.yaml``) plus the sizes only the system knows,
+    which this base class's constructor takes and checks:
 
     * ``input_low``, ``input_high``: fixed bounds of the GP input ``(GP state,
       action)``, `d_f + d_u` each (the GP state over the evaluation box, the action
@@ -187,12 +184,3 @@ class DynamicsModel(ABC):
         """
         return DynamicsModel.from_saved(torch.load(path, weights_only=True), str(path))
 
-
-def model_kwargs(system: System) -> dict[str, Any]:
-    """The constructor keywords every model receives from its system (see ``DynamicsModel``)."""
-    lo, hi = system.feature_bounds()
-    return {"input_low": torch.cat([lo, system.u_min]).to(DTYPE).tolist(),
-            "input_high": torch.cat([hi, system.u_max]).to(DTYPE).tolist(),
-            "d_f": system.d_f,
-            "invariant_dims": [system.feature_names.index(n)
-                               for n in system.invariant_features]}

@@ -2,92 +2,22 @@
 
 from __future__ import annotations
 
-import logging
-import warnings
 from collections.abc import Sequence
-from contextlib import contextmanager
 from typing import Any
 
-import gpytorch
 import torch
-from botorch.exceptions.warnings import OptimizationWarning
-from botorch.fit import fit_gpytorch_mll
-from botorch.optim.core import OptimizationResult
-from botorch.optim.fit import fit_gpytorch_mll_scipy
-from gpytorch.constraints import Interval
-from gpytorch.kernels import RBFKernel, ScaleKernel
-from gpytorch.likelihoods import GaussianLikelihood
-from gpytorch.means import ZeroMean
-from gpytorch.mlls import ExactMarginalLogLikelihood
 from torch import Tensor
 
 from glx.models.base import DynamicsModel
+from glx.models.fitting import FitOutcome, FitStatus, fit_report, fit_with_fallback
 from glx.models.mll import maximise_mll
 from glx.models.predictor import ExactPredictor
+from glx.models.transforms import BoundsInputTransform, RmsOutcomeTransform, Targets
 from glx.types import DTYPE
 
-log = logging.getLogger(__name__)
-TARGETS = ("next", "delta")
 FITTERS = ("batched", "botorch")
-
-
-def _resolve_optimizer_warning(w: warnings.WarningMessage) -> bool:
-    """Accept L-BFGS-B's stops (iteration limit, line search) as a finished fit.
-
-    botorch otherwise treats a line-search stop as a failed attempt and restarts
-    from the same point up to five times (we use no priors to resample); near an
-    optimum with parameters at their bounds such stops are routine.
-    """
-    if issubclass(w.category, OptimizationWarning):
-        log.debug("hyperparameter fit: %s", w.message)
-        return True
-    return False
-
-
-def _status(result: OptimizationResult) -> str:
-    name = result.status.name
-    if name == "SUCCESS":
-        return "converged"
-    if name == "STOPPED":
-        return "maxiter"
-    return "line_search" if "LNSRCH" in result.message else "stopped"
-
-
-@contextmanager
-def exact_settings():
-    """GPyTorch settings for exact, Cholesky-based inference.
-
-    Set explicitly, because importing botorch changes gpytorch's global defaults
-    (it turns the CG/Lanczos approximations off and raises the Cholesky size
-    limit): results must not depend on import order. Without these settings, at
-    N = 1200 gpytorch's predictive mean was off by 2.5e-2.
-    """
-    with gpytorch.settings.fast_computations(False, False, False), \
-            gpytorch.settings.max_cholesky_size(10**7):
-        yield
-
-
-class _BatchExactGP(gpytorch.models.ExactGP):
-    """One exact GP per output as a batch: zero mean, SE-ARD kernel with signal variance."""
-
-    def __init__(self, x: Tensor, y: Tensor, likelihood: GaussianLikelihood,
-                 lengthscale_bounds: Sequence[float], outputscale_bounds: Sequence[float]):
-        m, _, d = x.shape
-        super().__init__(x, y, likelihood)
-        batch = torch.Size([m])
-        self.mean_module = ZeroMean(batch_shape=batch)
-        self.covar_module = ScaleKernel(
-            RBFKernel(ard_num_dims=d, batch_shape=batch,
-                      lengthscale_constraint=Interval(*lengthscale_bounds)),
-            batch_shape=batch, outputscale_constraint=Interval(*outputscale_bounds))
-
-    def forward(self, x: Tensor) -> gpytorch.distributions.MultivariateNormal:
-        return gpytorch.distributions.MultivariateNormal(self.mean_module(x),
-                                                         self.covar_module(x))
-
-    def transform_inputs(self, X: Tensor, input_transform=None) -> Tensor:  # noqa: N803
-        # botorch's fitting loop calls this on any model; a plain ExactGP has none.
-        return X
+#: ``(lengthscale m x D, outputscale m, noise m)`` in the GP's scaled units
+Hyper = tuple[Tensor, Tensor, Tensor]
 
 
 class ExactGPModel(DynamicsModel):
@@ -95,12 +25,17 @@ class ExactGPModel(DynamicsModel):
 
     Zero mean, squared-exponential ARD kernel with signal variance plus Gaussian
     noise (eq. 2); hyperparameters maximise the exact marginal log likelihood
-    (eq. 3) with L-BFGS-B (botorch's ``fit_gpytorch_mll``); float64 throughout.
-    Prediction goes through an ``ExactPredictor`` built once per fit.
+    (eq. 3) with L-BFGS-B, by default one problem per output from several starts
+    (``glx.models.mll``), or with ``fitter="botorch"`` by botorch's
+    ``fit_gpytorch_mll`` on the equivalent GPyTorch model
+    (``glx.models.gpytorch_reference``); float64 throughout. Prediction goes
+    through an ``ExactPredictor`` built once per fit.
 
-    Scaling (documented in the README): inputs are mapped to ``[-1, 1]`` with
-    fixed bounds (the GP state over the evaluation box and the action bounds),
-    never bounds learned from the growing data; each output is divided by its
+    Scaling (documented in the README), held as the public transforms
+    ``input_transform``, ``outcome_transform`` and ``targets``
+    (``glx.models.transforms``): inputs are mapped to ``[-1, 1]`` with fixed
+    bounds (the GP state over the evaluation box and the action bounds), never
+    bounds learned from the growing data; each output is divided by its
     root-mean-square over the training targets (no centring, so the prior mean
     stays zero as in the paper). Hyperparameter bounds in these units keep a fit
     on 41 points from degenerating: length-scales in ``lengthscale_bounds`` (the
@@ -120,6 +55,8 @@ class ExactGPModel(DynamicsModel):
         lengthscale_bounds, outputscale_bounds, noise_bounds: ``(low, high)``
             of each hyperparameter in the scaled units above.
         fit_maxiter: L-BFGS-B iterations of the hyperparameter fit.
+        fitter: ``"batched"`` (glx's per-output fit) or ``"botorch"``.
+        fit_starts: starts per output of the batched fit (see ``fit``).
     """
 
     def __init__(
@@ -140,8 +77,10 @@ class ExactGPModel(DynamicsModel):
     ) -> None:
         super().__init__(input_low=input_low, input_high=input_high, d_f=d_f,
                          invariant_dims=invariant_dims)
-        if target not in TARGETS:
-            raise ValueError(f"model.target must be one of {TARGETS}, got {target!r}")
+        self.drop_invariant = bool(drop_invariant)
+        self.ignored_inputs = self.invariant_dims if self.drop_invariant else ()
+        #: what each output learns (``x_{t+1}`` or a difference), raw transitions to targets
+        self.targets = Targets(target, self.d_f, delta_dims=self.ignored_inputs)
         for name, (lo, hi) in [("lengthscale_bounds", lengthscale_bounds),
                                ("outputscale_bounds", outputscale_bounds),
                                ("noise_bounds", noise_bounds)]:
@@ -154,39 +93,50 @@ class ExactGPModel(DynamicsModel):
             raise ValueError(f"model.fitter must be one of {FITTERS}, got {fitter!r}")
         self.fitter, self.fit_starts = fitter, int(fit_starts)
         self.target = target
-        self.drop_invariant = bool(drop_invariant)
-        self.ignored_inputs = self.invariant_dims if self.drop_invariant else ()
         self.lengthscale_bounds = tuple(float(v) for v in lengthscale_bounds)
         self.outputscale_bounds = tuple(float(v) for v in outputscale_bounds)
         self.noise_bounds = tuple(float(v) for v in noise_bounds)
         self.fit_maxiter = int(fit_maxiter)
-        n_in = self.input_low.numel()
-        self.input_idx = torch.tensor([i for i in range(n_in) if i not in self.ignored_inputs])
-        self.delta_mask = torch.zeros(self.d_f, dtype=torch.bool)
-        self.delta_mask[list(self.ignored_inputs)] = True
-        if target == "delta":
-            self.delta_mask[:] = True
-        self._delta = self.delta_mask.to(DTYPE) if bool(self.delta_mask.any()) else None
+        #: raw inputs ``cat([f, u], -1)`` to the GP's inputs in ``[-1, 1]``
+        self.input_transform = BoundsInputTransform(self.input_low, self.input_high,
+                                                    ignored=self.ignored_inputs)
         # set by fit (or from_state)
+        #: targets to the GP's units, fitted on each training set
+        self.outcome_transform: RmsOutcomeTransform | None = None
         self._data: tuple[Tensor, Tensor, Tensor] | None = None
-        self.y_scale: Tensor | None = None
         self.lengthscale: Tensor | None = None
         self.outputscale: Tensor | None = None
         self.noise: Tensor | None = None
         self.predictor: ExactPredictor | None = None
 
     # ------------------------------------------------------------------ data
-    def _inputs(self, f: Tensor, u: Tensor) -> Tensor:
-        z = torch.cat([f, u], dim=-1)[..., self.input_idx]
-        lo, hi = self.input_low[self.input_idx], self.input_high[self.input_idx]
-        return 2 * (z - lo) / (hi - lo) - 1
+    @property
+    def train_data(self) -> tuple[Tensor, Tensor, Tensor]:
+        """The transitions of the last fit: GP states `N x d_f`, actions `N x d_u`, next `N x d_f`.
 
-    def _targets(self, f: Tensor, f_next: Tensor) -> Tensor:
-        return torch.where(self.delta_mask, f_next - f, f_next)
+        Read-only (the predictor's factors are built from them); ``fit`` replaces them.
+        """
+        self._require_fit("train_data")
+        return self._data
 
     @property
     def n_train(self) -> int:
         return 0 if self._data is None else int(self._data[0].shape[0])
+
+    @property
+    def input_idx(self) -> Tensor:
+        """Indices of the raw inputs the GP uses, `D'` (``input_transform.kept``)."""
+        return self.input_transform.kept
+
+    @property
+    def delta_mask(self) -> Tensor:
+        """`d_f`, True where an output is learned as a difference (``targets.mask``)."""
+        return self.targets.mask
+
+    @property
+    def y_scale(self) -> Tensor | None:
+        """The outputs' divisors of the last fit, `d_f` (``outcome_transform.scale``)."""
+        return None if self.outcome_transform is None else self.outcome_transform.scale
 
     def _require_fit(self, what: str) -> None:
         if self.predictor is None:
@@ -207,62 +157,48 @@ class ExactGPModel(DynamicsModel):
         are used (the initial ones at the first fit), and the report says so.
         Building the predictor escalates a diagonal jitter where the kernel matrix
         is not positive definite, and falls back to the previous hyperparameters
-        if even that fails.
+        if even that fails (``glx.models.fitting``).
 
         Returns:
-            ``status`` (``converged``; ``maxiter``; ``line_search``: L-BFGS-B stopped
-            in its line search, routine near bounds, the result is used; ``stopped``:
-            another L-BFGS-B stop, the result is used; ``failed``: the fit raised and
-            the ``fallback`` hyperparameters are used), ``message``,
-            ``iterations`` (of the slowest output), ``mll`` (eq. 3 summed over
-            outputs, in scaled units, at the hyperparameters in use), ``fallback``
-            (``None``, ``previous`` or ``initial``), ``jitter``,
-            ``hyperparameters``, and for the batched fitter ``best_start`` (per
-            output: 0 initial, 1 previous, then random).
+            ``status`` (a ``FitStatus`` value: ``converged``; ``maxiter``;
+            ``line_search``: L-BFGS-B stopped in its line search, routine near
+            bounds, the result is used; ``stopped``: another L-BFGS-B stop, the
+            result is used; ``failed``: the fitter raised and the ``fallback``
+            hyperparameters are used), ``message``, ``iterations`` (of the slowest
+            output), ``fallback`` (``None``, ``previous`` or ``initial``), for the
+            batched fitter ``best_start`` (per output: 0 initial, 1 previous, then
+            random), ``mll`` (eq. 3 summed over outputs, in scaled units, at the
+            hyperparameters in use), ``jitter`` and ``hyperparameters``.
         """
         f, u, f_next = (t.to(DTYPE) for t in (f, u, f_next))
-        z = self._inputs(f, u)
-        y = self._targets(f, f_next)
-        y_scale = y.pow(2).mean(0).sqrt().clamp_min(1e-8)
-        ys = (y / y_scale).T.contiguous()  # m x N
+        z = self.input_transform(torch.cat([f, u], dim=-1))
+        y = self.targets.to_targets(f, f_next)
+        outcome_transform = RmsOutcomeTransform.fit(y)
+        ys = outcome_transform(y).T.contiguous()  # m x N
         m, d = ys.shape[0], z.shape[-1]
         previous = (None if self.lengthscale is None or self.lengthscale.shape != (m, d) else
                     (self.lengthscale, self.outputscale, self.noise))
         initial = (torch.ones(m, d, dtype=DTYPE).clamp(*self.lengthscale_bounds),
                    torch.ones(m, dtype=DTYPE).clamp(*self.outputscale_bounds),
                    torch.full((m,), 1e-4, dtype=DTYPE).clamp(*self.noise_bounds))
-        report: dict[str, Any] = {"status": "converged", "message": "", "iterations": 0,
-                                  "fallback": None}
-        try:
-            if self.fitter == "botorch":
-                hyper, info = self._fit_botorch(z, ys, initial)
-            else:
-                hyper, info = self._fit_batched(z, ys, initial, previous)
-            report.update(info)
-        except Exception as err:  # keep the run alive, loudly
-            fallback = "previous" if previous is not None else "initial"
-            hyper = previous if previous is not None else initial
-            report.update(status="failed", message=f"{type(err).__name__}: {err}",
-                          fallback=fallback)
-            log.warning("hyperparameter fit on N=%d failed (%s); using the %s "
-                        "hyperparameters", len(f), report["message"], fallback)
-        self._data, self.y_scale = (f, u, f_next), y_scale
-        try:
-            self._set_hyperparameters(*hyper)
-        except torch.linalg.LinAlgError as err:
-            if previous is None or hyper is previous:
-                raise
-            log.warning("fitted hyperparameters give no Cholesky factor even with jitter "
-                        "(%s); using the previous fit's", err)
-            report.update(status="failed", message=f"LinAlgError: {err}", fallback="previous")
-            self._set_hyperparameters(*previous)
-        report.update(mll=float(self.predictor.log_likelihood.sum()),
-                      jitter=self.predictor.jitter, hyperparameters=self.hyperparameters())
-        return report
 
-    def _fit_batched(self, z: Tensor, ys: Tensor, initial: tuple[Tensor, Tensor, Tensor],
-                     previous: tuple[Tensor, Tensor, Tensor] | None
-                     ) -> tuple[tuple[Tensor, Tensor, Tensor], dict[str, Any]]:
+        def run() -> tuple[Hyper, FitOutcome]:
+            if self.fitter == "botorch":  # imported here: gpytorch and botorch are slow
+                from glx.models.gpytorch_reference import fit_botorch, model_bounds
+                return fit_botorch(z, ys, initial, model_bounds(self), maxiter=self.fit_maxiter)
+            return self._fit_batched(z, ys, initial, previous)
+
+        def apply(hyper: Hyper) -> None:
+            self._data, self.outcome_transform = (f, u, f_next), outcome_transform
+            self._set_hyperparameters(*hyper)
+
+        outcome, fallback = fit_with_fallback(run, apply, initial=initial, previous=previous,
+                                              n_train=len(f))
+        return fit_report(outcome, fallback, mll=float(self.predictor.log_likelihood.sum()),
+                          jitter=self.predictor.jitter, hyperparameters=self.hyperparameters())
+
+    def _fit_batched(self, z: Tensor, ys: Tensor, initial: Hyper,
+                     previous: Hyper | None) -> tuple[Hyper, FitOutcome]:
         m, d = ys.shape[0], z.shape[-1]
         pack = lambda h: torch.cat([h[0], h[1][:, None], h[2][:, None]], -1)  # noqa: E731
         starts = [pack(initial)] + ([pack(previous)] if previous is not None else [])
@@ -284,63 +220,21 @@ class ExactGPModel(DynamicsModel):
         if not bool(torch.isfinite(res.mll).all()):
             raise RuntimeError("no start gave a positive-definite kernel matrix for outputs "
                                f"{(~torch.isfinite(res.mll)).nonzero().flatten().tolist()}")
-        status = ("converged" if all(s == 0 for s in res.status) else
-                  "maxiter" if any(s == 1 for s in res.status) else
-                  "line_search" if any("LNSRCH" in msg for msg in res.messages) else "stopped")
-        info = {"status": status, "message": "; ".join(sorted(set(res.messages))),
-                "iterations": max(res.iterations), "best_start": res.best_start}
-        return (res.lengthscale, res.outputscale, res.noise), info
-
-    def _gpytorch_model(self, z: Tensor, ys: Tensor,
-                        hyper: tuple[Tensor, Tensor, Tensor]) -> _BatchExactGP:
-        """The GPyTorch model of eq. 2 on ``(z, ys)`` with the given hyperparameters."""
-        m = ys.shape[0]
-        likelihood = GaussianLikelihood(batch_shape=torch.Size([m]),
-                                        noise_constraint=Interval(*self.noise_bounds))
-        gp = _BatchExactGP(z.expand(m, *z.shape), ys, likelihood,
-                           self.lengthscale_bounds, self.outputscale_bounds).to(DTYPE)
-        lengthscale, outputscale, noise = hyper
-        gp.covar_module.base_kernel.lengthscale = lengthscale[:, None, :]
-        gp.covar_module.outputscale = outputscale
-        likelihood.noise = noise[:, None]
-        return gp
-
-    def _fit_botorch(self, z: Tensor, ys: Tensor, initial: tuple[Tensor, Tensor, Tensor]
-                     ) -> tuple[tuple[Tensor, Tensor, Tensor], dict[str, Any]]:
-        gp = self._gpytorch_model(z, ys, initial)
-        mll = ExactMarginalLogLikelihood(gp.likelihood, gp)
-        outcome: dict[str, OptimizationResult] = {}
-
-        def optimizer(mll, **kwargs):  # botorch's scipy fit, keeping its result
-            outcome["result"] = fit_gpytorch_mll_scipy(mll, **kwargs)
-            return outcome["result"]
-
-        with exact_settings():
-            fit_gpytorch_mll(mll, optimizer=optimizer, warning_handler=_resolve_optimizer_warning,
-                             optimizer_kwargs={"options": {"maxiter": self.fit_maxiter}})
-        result = outcome["result"]
-        return self._read_hyperparameters(gp, ys.shape[0]), {
-            "status": _status(result), "message": result.message,
-            "iterations": int(result.step)}
-
-    @staticmethod
-    def _read_hyperparameters(gp: _BatchExactGP, m: int) -> tuple[Tensor, Tensor, Tensor]:
-        return (gp.covar_module.base_kernel.lengthscale.detach()[:, 0, :].clone(),
-                gp.covar_module.outputscale.detach().clone(),
-                gp.likelihood.noise.detach().reshape(m).clone())
+        outcome = FitOutcome(FitStatus.overall(res.status), "; ".join(sorted(set(res.messages))),
+                             max(res.iterations), {"best_start": res.best_start})
+        return (res.lengthscale, res.outputscale, res.noise), outcome
 
     def _set_hyperparameters(self, lengthscale: Tensor, outputscale: Tensor,
                              noise: Tensor) -> None:
         f, u, f_next = self._data
-        y = (self._targets(f, f_next) / self.y_scale).T
+        y = self.outcome_transform(self.targets.to_targets(f, f_next)).T
         self.lengthscale, self.outputscale, self.noise = lengthscale, outputscale, noise
         # The predictor takes raw (f, u): the [-1, 1] scaling and the dropped inputs
         # (infinite length-scale) are folded into its factors.
-        full = torch.full((len(outputscale), self.input_low.numel()), float("inf"), dtype=DTYPE)
-        full[:, self.input_idx] = lengthscale
         self.predictor = ExactPredictor.build(
-            torch.cat([f, u], -1), y, full, outputscale, noise,
-            input_scale=2 / (self.input_high - self.input_low), output_scale=self.y_scale)
+            torch.cat([f, u], -1), y, self.input_transform.full_lengthscale(lengthscale),
+            outputscale, noise, input_scale=self.input_transform.scale,
+            output_scale=self.outcome_transform.scale)
 
     # --------------------------------------------------------------- predict
     def predict(self, f: Tensor, u: Tensor) -> tuple[Tensor, Tensor]:
@@ -354,8 +248,7 @@ class ExactGPModel(DynamicsModel):
         shape = f.shape[:-1]
         f2 = f.reshape(-1, f.shape[-1])
         mean, var = self.predictor(torch.cat([f2, u.reshape(-1, u.shape[-1])], -1), variance)
-        if self._delta is not None:
-            mean = mean + f2 * self._delta
+        mean = self.targets.to_next(f2, mean)
         if var is not None:
             var = (var + self.predictor.noise_var).reshape(*shape, -1)
         return mean.reshape(*shape, -1), var
@@ -364,7 +257,7 @@ class ExactGPModel(DynamicsModel):
                      variance: bool = True) -> tuple[Tensor, Tensor | None]:
         """``DynamicsModel.mean_rollout`` as one fused op (``ExactPredictor.mean_rollout``)."""
         self._require_fit("mean_rollout")
-        states, var = self.predictor.mean_rollout(f0, actions, self._delta, variance)
+        states, var = self.predictor.mean_rollout(f0, actions, self.targets.weights, variance)
         return states, (var + self.predictor.noise_var if variance else None)
 
     def hyperparameters(self) -> dict[str, list]:
@@ -400,22 +293,6 @@ class ExactGPModel(DynamicsModel):
         data = state["data"]
         model._data = (data["f"], data["u"], data["f_next"])
         hp = state["hyperparameters"]
-        model.y_scale = hp["y_scale"]
+        model.outcome_transform = RmsOutcomeTransform(hp["y_scale"])
         model._set_hyperparameters(hp["lengthscale"], hp["outputscale"], hp["noise"])
         return model
-
-    def reference_posterior(self, f: Tensor, u: Tensor) -> tuple[Tensor, Tensor]:
-        """GPyTorch's own posterior (latent mean, latent variance) in scaled units.
-
-        A slow path kept for testing the fast predictor against; `B x m` each.
-        """
-        self._require_fit("reference_posterior")
-        tf, tu, tf_next = self._data
-        ys = (self._targets(tf, tf_next) / self.y_scale).T.contiguous()
-        gp = self._gpytorch_model(self._inputs(tf, tu), ys,
-                                  (self.lengthscale, self.outputscale, self.noise))
-        gp.eval()
-        z = self._inputs(f, u)
-        with torch.no_grad(), exact_settings(), gpytorch.settings.fast_pred_var(False):
-            post = gp(z.expand(ys.shape[0], *z.shape))
-            return post.mean.T, post.variance.T

@@ -20,28 +20,10 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from glx.models.fitting import FitStatus
+from glx.models.kernels import se_train_kernel
 from glx.optim import minimize_batched
 from glx.types import DTYPE
-
-
-def se_kernel(z: Tensor, lengthscale: Tensor, outputscale: Tensor) -> Tensor:
-    """``sf2 exp(-1/2 |(z_i - z_j) / l|^2)`` for a batch of problems (eq. 2 without noise).
-
-    Args:
-        z: inputs, `N x D` (shared) or `b x N x D`.
-        lengthscale: `b x D`; outputscale: `b`.
-
-    Returns:
-        `b x N x N`. Distances as GPyTorch computes them (inputs centred, the
-        ``|a|^2 + |b|^2 - 2ab`` expansion, exact zeros on the diagonal).
-    """
-    zs = z / lengthscale[:, None, :]
-    zs = zs - zs.mean(dim=-2, keepdim=True)
-    sq = (zs**2).sum(-1)
-    d2 = (sq[:, :, None] + sq[:, None, :] - 2 * zs @ zs.transpose(-1, -2)).clamp_min(0.0)
-    eye = torch.eye(d2.shape[-1], dtype=torch.bool)
-    d2 = d2.masked_fill(eye, 0.0)
-    return outputscale[:, None, None] * torch.exp(-0.5 * d2)
 
 
 def log_marginal_likelihood(z: Tensor, y: Tensor, lengthscale: Tensor, outputscale: Tensor,
@@ -59,7 +41,8 @@ def log_marginal_likelihood(z: Tensor, y: Tensor, lengthscale: Tensor, outputsca
         `b`.
     """
     n = z.shape[-2]
-    k = se_kernel(z, lengthscale, outputscale) + noise[:, None, None] * torch.eye(n, dtype=z.dtype)
+    k = se_train_kernel(z, lengthscale, outputscale)[0] + noise[:, None, None] * torch.eye(
+        n, dtype=z.dtype)
     chol, info = torch.linalg.cholesky_ex(k)
     alpha = torch.cholesky_solve(y[..., None], chol)[..., 0]
     mll = (-0.5 * (y * alpha).sum(-1) - chol.diagonal(dim1=-2, dim2=-1).log().sum(-1)
@@ -99,12 +82,7 @@ def mll_and_grad(z: Tensor, y: Tensor, log_params: Tensor) -> tuple[Tensor, Tens
     d = z.shape[-1]
     e = log_params.exp()
     ls, sf2, sn2 = e[:, :d], e[:, d], e[:, d + 1]
-    zs = z / ls[:, None, :]
-    zs = zs - zs.mean(dim=-2, keepdim=True)
-    sq = (zs**2).sum(-1)
-    k = torch.baddbmm(sq[:, :, None] + sq[:, None, :], zs, zs.transpose(-1, -2), alpha=-2.0)
-    k.clamp_min_(0.0).diagonal(dim1=-2, dim2=-1).zero_()
-    k.mul_(-0.5).exp_().mul_(sf2[:, None, None])  # K_se, as se_kernel computes it
+    k, zs = se_train_kernel(z, ls, sf2)  # K_se, in place under no_grad
     k.diagonal(dim1=-2, dim2=-1).add_(sn2[:, None])  # K = K_se + sn2 I
     chol, info = torch.linalg.cholesky_ex(k)
     ok = info == 0
@@ -136,8 +114,8 @@ class FitResult:
         lengthscale: `m x D`; outputscale, noise: `m` (the GP's scaled units).
         mll: eq. 3 per output at those values, `m`.
         iterations: L-BFGS-B iterations of the winning start, `m`.
-        status: per output: 0 converged, 1 iteration limit, 2 another stop
-            (usually the line search), as scipy's L-BFGS-B reports it.
+        status: how each output's winning start ended (from scipy's L-BFGS-B
+            ``warnflag`` and message, ``FitStatus.from_lbfgsb``).
         messages: scipy's message per output.
         best_start: index of the winning start per output, `m`.
     """
@@ -147,7 +125,7 @@ class FitResult:
     noise: Tensor
     mll: Tensor
     iterations: list[int]
-    status: list[int]
+    status: list[FitStatus]
     messages: list[str]
     best_start: list[int]
 
@@ -186,6 +164,7 @@ def maximise_mll(z: Tensor, y: Tensor, starts: Tensor, bounds: Tensor, *,
         lengthscale=theta[:, :d], outputscale=theta[:, d], noise=theta[:, d + 1],
         mll=-loss[torch.arange(m), best] * n,
         iterations=[int(results[r]["nit"]) for r in rows.tolist()],
-        status=[int(results[r]["status"]) for r in rows.tolist()],
+        status=[FitStatus.from_lbfgsb(int(results[r]["status"]), str(results[r]["message"]))
+                for r in rows.tolist()],
         messages=[str(results[r]["message"]) for r in rows.tolist()],
         best_start=best.tolist())

@@ -15,6 +15,8 @@ from functools import cached_property
 import torch
 from torch import Tensor
 
+from glx.models.kernels import centre, se_cross_kernel_log, se_kernel
+
 
 @dataclass(frozen=True)
 class ExactPredictor:
@@ -65,12 +67,8 @@ class ExactPredictor:
         ones = torch.ones((), dtype=x.dtype)
         weight = (input_scale if input_scale is not None else ones) / lengthscale
         out = output_scale if output_scale is not None else ones.expand(m)
-        xs = x[None] * weight[:, None, :]
-        # Centring before the |a|^2 + |b|^2 - 2ab expansion limits cancellation.
-        center = xs.mean(dim=1, keepdim=True)
-        xs = xs - center
-        x_sq = (xs**2).sum(-1)
-        k = cls._kernel(xs, xs, x_sq, x_sq, outputscale)
+        xs, center, x_sq = centre(x[None] * weight[:, None, :])
+        k = se_kernel(xs, x_sq, outputscale)  # eq. 2
         n = x.shape[0]
         eye = torch.eye(n, dtype=x.dtype)
         chol, jitter = _cholesky(k + noise[:, None, None] * eye)
@@ -82,11 +80,6 @@ class ExactPredictor:
         return cls(xs, center, x_sq, weight, outputscale, alpha * out[:, None],
                    chol_inv.transpose(-1, -2), out**2, (noise + jitter) * out**2, log_lik,
                    jitter)
-
-    @staticmethod
-    def _kernel(a: Tensor, b: Tensor, a_sq: Tensor, b_sq: Tensor, outputscale: Tensor):
-        sq = a_sq[..., :, None] + b_sq[..., None, :] - 2 * a @ b.transpose(-1, -2)
-        return outputscale[:, None, None] * torch.exp(-0.5 * sq.clamp_min(0.0))
 
     def __call__(self, z: Tensor, variance: bool = True) -> tuple[Tensor, Tensor | None]:
         """Latent mean and variance at inputs ``z`` (`B x D`), each `B x m`, in output units.
@@ -128,9 +121,8 @@ class ExactPredictor:
         Returns ``(mean m x B, latent var m x B or None, zs, k, v, positive)``.
         """
         zs = torch.addcmul(-self.center, z[None], self._weight3)  # m x B x D
-        sq = torch.baddbmm((zs * zs).sum(-1, keepdim=True) + self._x_sq3, zs,
-                           self._x_scaled_t, alpha=-2)
-        k = sq.clamp_min_(0.0).mul_(-0.5).add_(self._log_outputscale3).exp_()  # m x B x N
+        k = se_cross_kernel_log(zs, self._x_scaled_t, self._x_sq3,
+                                self._log_outputscale3)  # eq. 2, m x B x N
         mean = torch.bmm(k, self._alpha3)[..., 0]
         if not variance:
             return mean, None, zs, k, None, None

@@ -1,0 +1,112 @@
+"""The shared fit policy: its status, its fallbacks and its report, on a stand-in model."""
+
+from __future__ import annotations
+
+import json
+import logging
+
+import pytest
+import torch
+
+from glx.models.fitting import FitOutcome, FitStatus, fit_report, fit_with_fallback
+
+
+@pytest.mark.parametrize("warnflag, message, status", [
+    (0, "CONVERGENCE: NORM OF PROJECTED GRADIENT <= PGTOL", "converged"),
+    (1, "STOP: TOTAL NO. OF ITERATIONS REACHED LIMIT", "maxiter"),
+    (2, "ABNORMAL_TERMINATION_IN_LNSRCH", "line_search"),
+    (2, "ERROR: ABNORMAL", "stopped"),
+])
+def test_status_from_lbfgsb(warnflag, message, status):
+    got = FitStatus.from_lbfgsb(warnflag, message)
+    assert got is FitStatus(status) and got == status and json.dumps(got) == f'"{status}"'
+
+
+@pytest.mark.parametrize("statuses, overall", [
+    (["converged", "converged"], "converged"),
+    (["converged", "stopped"], "stopped"),
+    (["stopped", "line_search", "converged"], "line_search"),
+    (["line_search", "maxiter"], "maxiter"),
+    (["maxiter", "failed"], "failed"),
+    ([], "converged"),
+])
+def test_overall_status_is_the_most_serious(statuses, overall):
+    assert FitStatus.overall(FitStatus(s) for s in statuses) is FitStatus(overall)
+
+
+class _Model:
+    """Records which hyperparameters it was asked to use; refuses those in ``bad``."""
+
+    def __init__(self, bad=()):
+        self.bad, self.used = bad, []
+
+    def apply(self, hyper):
+        self.used.append(hyper)
+        if hyper in self.bad:
+            raise torch.linalg.LinAlgError("not positive definite")
+
+
+def _fit(result="fitted", outcome=None):
+    return lambda: (result, outcome or FitOutcome(FitStatus.MAXITER, "STOP", 7,
+                                                  {"best_start": [1]}))
+
+
+def _raises():
+    raise RuntimeError("boom")
+
+
+def test_a_fit_that_works_is_used():
+    model = _Model()
+    outcome, fallback = fit_with_fallback(_fit(), model.apply, initial="initial",
+                                          previous="previous", n_train=5)
+    assert model.used == ["fitted"] and fallback is None
+    assert outcome == FitOutcome(FitStatus.MAXITER, "STOP", 7, {"best_start": [1]})
+
+
+@pytest.mark.parametrize("previous, used", [(None, "initial"), ("previous", "previous")])
+def test_a_fit_that_raises_falls_back(caplog, previous, used):
+    model = _Model()
+    with caplog.at_level(logging.WARNING):
+        outcome, fallback = fit_with_fallback(_raises, model.apply, initial="initial",
+                                              previous=previous, n_train=5)
+    assert model.used == [used] and fallback == used
+    assert outcome == FitOutcome(FitStatus.FAILED, "RuntimeError: boom", 0)
+    assert f"fit on N=5 failed (RuntimeError: boom); using the {used}" in caplog.text
+
+
+def test_no_factor_falls_back_to_the_previous_fit_keeping_the_fits_own_keys():
+    model = _Model(bad=("fitted",))
+    outcome, fallback = fit_with_fallback(_fit(), model.apply, initial="initial",
+                                          previous="previous", n_train=5)
+    assert model.used == ["fitted", "previous"] and fallback == "previous"
+    assert outcome == FitOutcome(FitStatus.FAILED, "LinAlgError: not positive definite", 7,
+                                 {"best_start": [1]})
+
+
+@pytest.mark.parametrize("fit, previous, bad", [
+    (_fit(), None, ("fitted",)),  # the first fit: nothing to fall back to
+    (_raises, "previous", ("previous",)),  # the fallback itself has no factor
+    (_fit(), "previous", ("fitted", "previous")),
+])
+def test_no_factor_without_a_usable_previous_fit_raises(fit, previous, bad):
+    with pytest.raises(torch.linalg.LinAlgError):
+        fit_with_fallback(fit, _Model(bad=bad).apply, initial="initial", previous=previous,
+                          n_train=5)
+
+
+def test_report_keys_values_and_order():
+    outcome = FitOutcome(FitStatus.LINE_SEARCH, "ABNORMAL_TERMINATION_IN_LNSRCH", 12,
+                         {"best_start": [0, 2]})
+    report = fit_report(outcome, None, mll=-3.5, jitter=0.0,
+                        hyperparameters={"noise": [1e-4]})
+    assert list(report) == ["status", "message", "iterations", "fallback", "best_start", "mll",
+                            "jitter", "hyperparameters"]
+    assert json.loads(json.dumps(report)) == {
+        "status": "line_search", "message": "ABNORMAL_TERMINATION_IN_LNSRCH", "iterations": 12,
+        "fallback": None, "best_start": [0, 2], "mll": -3.5, "jitter": 0.0,
+        "hyperparameters": {"noise": [1e-4]}}
+    assert type(report["status"]) is str  # a plain string in records, not the enum
+    failed = fit_report(FitOutcome(FitStatus.FAILED, "RuntimeError: boom"), "initial", mll=1.0,
+                        jitter=1e-9, hyperparameters={})
+    assert list(failed) == ["status", "message", "iterations", "fallback", "mll", "jitter",
+                            "hyperparameters"]
