@@ -83,15 +83,16 @@ def test_no_factor_falls_back_to_the_previous_fit_keeping_the_fits_own_keys():
                                  {"best_start": [1]})
 
 
-@pytest.mark.parametrize("fit, previous, bad", [
-    (_fit(), None, ("fitted",)),  # the first fit: nothing to fall back to
-    (_raises, "previous", ("previous",)),  # the fallback itself has no factor
-    (_fit(), "previous", ("fitted", "previous")),
+@pytest.mark.parametrize("fit, previous, bad, used", [
+    (_fit(), None, ("fitted",), ["fitted"]),  # the first fit: nothing to fall back to
+    (_raises, "previous", ("previous",), ["previous"]),  # the fallback has no factor: no retry
+    (_fit(), "previous", ("fitted", "previous"), ["fitted", "previous"]),
 ])
-def test_no_factor_without_a_usable_previous_fit_raises(fit, previous, bad):
+def test_no_factor_without_a_usable_previous_fit_raises(fit, previous, bad, used):
+    model = _Model(bad=bad)
     with pytest.raises(torch.linalg.LinAlgError):
-        fit_with_fallback(fit, _Model(bad=bad).apply, initial="initial", previous=previous,
-                          n_train=5)
+        fit_with_fallback(fit, model.apply, initial="initial", previous=previous, n_train=5)
+    assert model.used == used
 
 
 def test_report_keys_values_and_order():
