@@ -92,7 +92,6 @@ class ExactGPModel(DynamicsModel):
         if fitter not in FITTERS:
             raise ValueError(f"model.fitter must be one of {FITTERS}, got {fitter!r}")
         self.fitter, self.fit_starts = fitter, int(fit_starts)
-        self.target = target
         self.lengthscale_bounds = tuple(float(v) for v in lengthscale_bounds)
         self.outputscale_bounds = tuple(float(v) for v in outputscale_bounds)
         self.noise_bounds = tuple(float(v) for v in noise_bounds)
@@ -122,6 +121,11 @@ class ExactGPModel(DynamicsModel):
     @property
     def n_train(self) -> int:
         return 0 if self._data is None else int(self._data[0].shape[0])
+
+    @property
+    def target(self) -> str:
+        """``"next"`` or ``"delta"``, as constructed (``targets.target``)."""
+        return self.targets.target
 
     @property
     def input_idx(self) -> Tensor:

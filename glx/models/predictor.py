@@ -2,8 +2,10 @@
 
 Pure torch, no GPyTorch: a shooting planner calls the model thousands of times in
 sequence, and GPyTorch's posterior re-enters its linear-operator machinery on every
-call. On a 41-step mean rollout with gradients (8 restarts, N = 205) this predictor
-took 36 ms against 622 ms for GPyTorch's posterior (``python benchmarks/speed.py``).
+call. On a 41-step mean rollout with gradients (cart-pole, N = 205, 8 restarts),
+this predictor called step by step was about 20x faster than GPyTorch's posterior
+(``python benchmarks/speed.py`` on a shared 2-core machine: 20-41 ms against
+495-830 ms over runs); the fused rollout's own gain is in ``docs/design.md``.
 """
 
 from __future__ import annotations
