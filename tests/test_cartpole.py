@@ -74,9 +74,9 @@ def test_coordinates():
 
 @pytest.mark.parametrize("kwargs, match", [
     ({"u_max": -1.0}, "u_min < u_max"),
-    ({"dt": 0.0}, "dt must be > 0"),
+    ({"dt": 0.0}, "system.dt must be a finite number > 0, got 0.0"),
     ({"grid_dims": ["nope"], "grid_bins": [3]}, "grid_dims"),
-    ({"l": -1.0}, "l > 0"),
+    ({"l": -1.0}, "system.l must be a finite number > 0, got -1.0"),
 ])
 def test_bad_parameters_are_named(kwargs, match):
     with pytest.raises(ValueError, match=match):

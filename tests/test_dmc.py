@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 import torch
 
-from glx.errors import UsageError
 from glx.systems import DmcSystem
 from glx.systems.dmc import load_task
 
@@ -57,9 +56,9 @@ def test_iglob_runs_one_iteration_on_the_task(task, small_cfg, tmp_path):
 
 
 def test_unsupported_and_unknown_tasks_are_refused_by_name():
-    with pytest.raises(UsageError, match="humanoid/stand: glx needs hinge and slide joints"):
+    with pytest.raises(ValueError, match="humanoid/stand: glx needs hinge and slide joints"):
         DmcSystem(task="humanoid/stand")
-    with pytest.raises(UsageError, match="'cartpole/nope' is not a dm_control suite task"):
+    with pytest.raises(ValueError, match="'cartpole/nope' is not a dm_control suite task"):
         DmcSystem(task="cartpole/nope")
 
 

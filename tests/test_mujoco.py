@@ -12,7 +12,7 @@ import torch
 
 from glx.run import run
 from glx.systems import MjcfSystem, Reacher2
-from glx.systems.mjcf import resolve_xml
+from glx.systems.physics import resolve_xml
 
 D = torch.float64
 PENDULUM = """

@@ -10,7 +10,13 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from glx.types import DTYPE, as_tensor
+from glx.systems.checks import finite_number, finite_vector, positive_int
+from glx.types import DTYPE
+
+
+def _vector(key: str, values: Any) -> Tensor:
+    """A setting as a ``DTYPE`` vector of finite numbers (see ``checks.finite_vector``)."""
+    return torch.as_tensor(finite_vector(key, values))
 
 
 def wrap_angle(theta: Tensor) -> Tensor:
@@ -19,7 +25,7 @@ def wrap_angle(theta: Tensor) -> Tensor:
 
 
 class System(ABC):
-    """True dynamics of a controlled system, batched, from any state.
+    """True dynamics of a controlled system, from any state, one state or a batch.
 
     Three coordinate sets describe a state:
 
@@ -33,17 +39,28 @@ class System(ABC):
       the exploration grid (eq. 25) is laid and free states of the planner (x*, x̄0)
       are bounded. ``from_box`` maps them back, differentiably.
 
+    **One state or a batch.** ``step`` maps a state `d_x` and an action `d_u` to the
+    next state `d_x`, or a batch `B x d_x`, `B x d_u` to `B x d_x`; ``rollout`` takes
+    one action sequence `H x d_u` or a batch `B x H x d_u`, from ``x0``, one start
+    state `d_x` or one per sequence `B x d_x`. Other shapes are refused with a
+    ``ValueError`` that names them.
+
     **What a subclass provides.** It sets the three name tuples (class or instance
-    attributes) before calling this constructor, and implements ``step``,
-    ``features``, ``to_box`` and ``from_box``; everything else has a generic
-    implementation here. A system whose simulator keeps internal state between
-    steps (MuJoCo's joint state) overrides ``_rollout`` rather than ``rollout``.
+    attributes) before calling this constructor, and implements ``_step`` (the
+    batched one-step map behind ``step``), ``features``, ``to_box`` and
+    ``from_box``; everything else has a generic implementation here. A system whose
+    simulator keeps internal state between steps (MuJoCo's joint state) overrides
+    ``_rollout`` rather than ``rollout``.
+
+    **What the constructor receives, and refuses.** Every value must be finite; a
+    bad value raises one ``ValueError`` naming its setting (``system.x0``,
+    ``system.box_high``, ...) and what is allowed, before any work.
 
     Args:
         u_min, u_max: action bounds, `d_u` each; ``u_min < u_max`` elementwise.
         dt: time step in seconds (> 0).
         x0: initial state, `d_x`.
-        box_low, box_high: the evaluation box in box coordinates.
+        box_low, box_high: the evaluation box in box coordinates, ``box_low < box_high``.
         grid_dims: names of the box coordinates the exploration grid spans.
         grid_bins: bins per grid dimension.
         invariant_features: GP-state dimensions the dynamics do not depend on
@@ -70,45 +87,44 @@ class System(ABC):
         grid_bins: Sequence[int],
         invariant_features: Sequence[str] = (),
     ) -> None:
-        self.u_min, self.u_max = as_tensor(u_min), as_tensor(u_max)
-        self.dt = float(dt)
-        self.x0 = as_tensor(x0)
-        self.box_low, self.box_high = as_tensor(box_low), as_tensor(box_high)
+        self.u_min = _vector("the action bound u_min", u_min)
+        self.u_max = _vector("the action bound u_max", u_max)
+        self.dt = finite_number("system.dt", dt, positive=True)
+        self.x0 = _vector("system.x0", x0)
+        self.box_low = _vector("system.box_low", box_low)
+        self.box_high = _vector("system.box_high", box_high)
         self.grid_dims = tuple(grid_dims)
-        self.grid_bins = tuple(int(b) for b in grid_bins)
+        self.grid_bins = tuple(positive_int("system.grid_bins", b) for b in grid_bins)
         self.invariant_features = tuple(invariant_features)
         self._validate()
 
     def _validate(self) -> None:
-        name = type(self).__name__
-        if self.u_min.shape != self.u_max.shape or self.u_min.ndim != 1:
-            raise ValueError(f"{name}: u_min {self.u_min.tolist()} and u_max "
+        """Shapes and orderings of the constructor's (already finite) values."""
+        if self.u_min.shape != self.u_max.shape:
+            raise ValueError(f"the action bounds u_min {self.u_min.tolist()} and u_max "
                              f"{self.u_max.tolist()} must be vectors of one length")
         if not bool((self.u_min < self.u_max).all()):
-            raise ValueError(f"{name}: need u_min < u_max elementwise, got u_min="
+            raise ValueError(f"need u_min < u_max elementwise, got u_min="
                              f"{self.u_min.tolist()}, u_max={self.u_max.tolist()}")
-        if not self.dt > 0:
-            raise ValueError(f"{name}: dt must be > 0, got {self.dt}")
         if self.x0.shape != (self.d_x,):
-            raise ValueError(f"{name}: x0 {self.x0.tolist()} must have {self.d_x} entries "
+            raise ValueError(f"system.x0 {self.x0.tolist()} must have {self.d_x} entries "
                              f"({', '.join(self.state_names)})")
         n_box = len(self.box_names)
         if self.box_low.shape != (n_box,) or self.box_high.shape != (n_box,):
-            raise ValueError(f"{name}: box_low/box_high need {n_box} entries "
-                             f"({', '.join(self.box_names)})")
+            raise ValueError(f"system.box_low/box_high need {n_box} entries "
+                             f"({', '.join(self.box_names)}), got {self.box_low.tolist()} "
+                             f"and {self.box_high.tolist()}")
         if not bool((self.box_low < self.box_high).all()):
-            raise ValueError(f"{name}: need box_low < box_high, got {self.box_low.tolist()}"
-                             f" and {self.box_high.tolist()}")
+            raise ValueError(f"need system.box_low < system.box_high, got "
+                             f"{self.box_low.tolist()} and {self.box_high.tolist()}")
         unknown = [d for d in self.grid_dims if d not in self.box_names]
         if unknown or len(self.grid_dims) != len(self.grid_bins):
-            raise ValueError(f"{name}: grid_dims {list(self.grid_dims)} must name box "
+            raise ValueError(f"system.grid_dims {list(self.grid_dims)} must name box "
                              f"coordinates {list(self.box_names)}, one bin count each "
-                             f"(got bins {list(self.grid_bins)})")
-        if any(b < 1 for b in self.grid_bins):
-            raise ValueError(f"{name}: grid_bins must be >= 1, got {list(self.grid_bins)}")
+                             f"(got system.grid_bins {list(self.grid_bins)})")
         unknown = [d for d in self.invariant_features if d not in self.feature_names]
         if unknown:
-            raise ValueError(f"{name}: invariant_features {unknown} are not GP-state "
+            raise ValueError(f"system.invariant_features {unknown} are not GP-state "
                              f"dimensions {list(self.feature_names)}")
 
     # ----------------------------------------------------------------- sizes
@@ -125,13 +141,33 @@ class System(ABC):
         return len(self.feature_names)
 
     # -------------------------------------------------------------- contract
-    @abstractmethod
     def step(self, x: Tensor, u: Tensor) -> Tensor:
-        """True one-step map from any state.
+        """True one-step map from any state, for one state or a batch.
+
+        Args:
+            x: a state `d_x`, or states `B x d_x`.
+            u: an action `d_u` (with one state), or actions `B x d_u`; clipped to
+                the bounds.
+
+        Returns:
+            The next state `d_x`, or next states `B x d_x`.
+        """
+        single = x.ndim == 1
+        xb, ub = (x[None], u[None]) if single else (x, u)
+        if xb.ndim != 2 or xb.shape[1] != self.d_x or tuple(ub.shape) != (len(xb), self.d_u):
+            raise ValueError(f"step takes a state `d_x` and an action `d_u`, or `B x d_x` and "
+                             f"`B x d_u` (d_x = {self.d_x}, d_u = {self.d_u}); got x of shape "
+                             f"{tuple(x.shape)} and u of shape {tuple(u.shape)}")
+        nxt = self._step(xb, ub)
+        return nxt[0] if single else nxt
+
+    @abstractmethod
+    def _step(self, x: Tensor, u: Tensor) -> Tensor:
+        """The batched one-step map behind ``step``.
 
         Args:
             x: states, `B x d_x`.
-            u: actions, `B x d_u`; clipped to the bounds.
+            u: actions, `B x d_u`; to be clipped to the bounds.
 
         Returns:
             Next states, `B x d_x`.
@@ -208,15 +244,25 @@ class System(ABC):
 
         Args:
             actions: `B x H x d_u` (or `H x d_u` for a single sequence).
-            x_start: start states `B x d_x` (default: ``x0`` for every sequence).
+            x_start: one start state `d_x` for every sequence, or one per sequence
+                `B x d_x` (`1 x d_x` with a single sequence); default ``x0``.
 
         Returns:
             Visited states `B x (H+1) x d_x` (or `(H+1) x d_x`), the start included.
         """
         single = actions.ndim == 2
-        actions = actions[None] if single else actions
-        x = self.x0.expand(actions.shape[0], -1) if x_start is None else x_start
-        out = self._rollout(actions, x.to(DTYPE))
+        batch = actions[None] if single else actions
+        x = self.x0 if x_start is None else x_start
+        if x.ndim == 1:
+            x = x.expand(len(batch), -1)
+        if batch.ndim != 3 or batch.shape[2] != self.d_u or tuple(x.shape) != (len(batch),
+                                                                               self.d_x):
+            shown = None if x_start is None else tuple(x_start.shape)
+            raise ValueError(f"rollout takes actions `H x d_u` or `B x H x d_u` and a start "
+                             f"`d_x` or `B x d_x` (d_x = {self.d_x}, d_u = {self.d_u}); got "
+                             f"actions of shape {tuple(actions.shape)} and x_start of shape "
+                             f"{shown}")
+        out = self._rollout(batch, x.to(DTYPE))
         return out[0] if single else out
 
     def _rollout(self, actions: Tensor, x: Tensor) -> Tensor:

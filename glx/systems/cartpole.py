@@ -10,6 +10,7 @@ import torch
 from torch import Tensor
 
 from glx.systems.base import System, wrap_angle
+from glx.systems.checks import finite_number, positive_int
 
 _PI = math.pi
 
@@ -53,13 +54,14 @@ class CartPole(System):
         grid_bins: Sequence[int] = (10, 20, 10),
         invariant_features: Sequence[str] = ("y",),
     ) -> None:
-        if min(m1, m2, l) <= 0 or b < 0:
-            raise ValueError(f"CartPole: need m1, m2, l > 0 and b >= 0, got m1={m1}, "
-                             f"m2={m2}, l={l}, b={b}")
-        if substeps < 1:
-            raise ValueError(f"CartPole: substeps must be >= 1, got {substeps}")
+        m1, m2, l = (finite_number(f"system.{k}", v, positive=True)
+                     for k, v in (("m1", m1), ("m2", m2), ("l", l)))
+        b, g, u_max = (finite_number(f"system.{k}", v) for k, v in (("b", b), ("g", g),
+                                                                     ("u_max", u_max)))
+        if b < 0:
+            raise ValueError(f"system.b (the cart's friction) must be >= 0, got {b}")
         self.m1, self.m2, self.l, self.b, self.g = m1, m2, l, b, g
-        self.substeps = int(substeps)
+        self.substeps = positive_int("system.substeps", substeps)
         super().__init__(u_min=[-u_max], u_max=[u_max], dt=dt, x0=x0, box_low=box_low,
                          box_high=box_high, grid_dims=grid_dims, grid_bins=grid_bins,
                          invariant_features=invariant_features)
@@ -75,7 +77,7 @@ class CartPole(System):
                 - 6 * (u - b * yd) * c) / (4 * l * (m1 + m2) - 3 * m2 * l * c**2)
         return np.stack([yd, ydd, thd, thdd], axis=-1)
 
-    def step(self, x: Tensor, u: Tensor) -> Tensor:
+    def _step(self, x: Tensor, u: Tensor) -> Tensor:
         # numpy, not torch: the rollouts step one state at a time, 40 RK4 stages per
         # step, where torch's per-op overhead made execution ~4x slower
         x = x.detach().numpy().astype(np.float64, copy=True)

@@ -1,15 +1,24 @@
-"""dm_control suite tasks as glx systems: ``system=dmc system.task=domain/task``."""
+"""The dm_control suite: loading a task, and the tasks glx can explore.
+
+``system=dmc system.task=domain/task`` builds a ``DmcSystem`` (``glx.systems.mjcf``)
+on ``load_task``; ``system.task=list`` prints ``supported_tasks()``. This module
+imports no torch, so that listing the tasks takes about a second.
+"""
 
 from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Mapping, Sequence
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+from unittest import mock
 
+import mujoco
 import numpy as np
 
-from glx.errors import UsageError
-from glx.systems.mjcf import MjcfSystem, MujocoSim, unsupported_reason
+from glx.systems.physics import JOINT_TYPES, unsupported_reason
 
 os.environ.setdefault("MUJOCO_GL", "disable")
 
@@ -22,71 +31,96 @@ def _suite():
     return suite
 
 
-def supported_tasks() -> list[str]:
-    """``domain/task`` of every suite task glx can explore (hinge and slide joints only,
-    bounded actuators without internal state)."""
-    suite = _suite()
-    out = []
-    for domain, task in suite.ALL_TASKS:
-        env = suite.load(domain, task, task_kwargs={"random": 0})
-        if unsupported_reason(env.physics.model.ptr) is None:
-            out.append(f"{domain}/{task}")
-    return out
-
-
 def load_task(task: str, seed: int):
     """The suite environment of ``domain/task``, reset under ``seed``."""
     suite = _suite()
     domain, _, name = task.partition("/")
     names = {f"{d}/{t}" for d, t in suite.ALL_TASKS}
     if task not in names:
-        raise UsageError(f"system.task={task!r} is not a dm_control suite task; give "
+        raise ValueError(f"system.task={task!r} is not a dm_control suite task; give "
                          "domain/task, e.g. cartpole/swingup (system.task=list prints "
                          "the tasks glx can run)")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+        raise ValueError(f"system.seed must be an integer, got {seed!r}")
     env = suite.load(domain, name, task_kwargs={"random": int(seed)})
     env.reset()  # the task's initialize_episode under the seed: glx's x0
     return env
 
 
-class DmcSystem(MjcfSystem):
-    """A dm_control suite task, named ``domain/task``, as a glx system.
+# ------------------------------------------------------------ system.task=list
+class _Captured(Exception):
+    """The MJCF (``args``: xml, assets) a suite task was about to compile."""
 
-    The task's own physics and MJCF, its control timestep (MuJoCo steps per action:
-    ``control_timestep / timestep``), its action bounds (``action_spec``), and its
-    initial state: ``x0`` is the state the task's ``initialize_episode`` sets after
-    ``suite.load(domain, task, task_kwargs={"random": seed})`` and one reset, so it
-    is fixed by ``system.seed`` (joint velocities included). States, box, grid,
-    velocity-limit estimate and left-out joints are those of ``MjcfSystem`` on the
-    task's model. Tasks with free or ball joints
-    or actuators with internal state are refused, naming the task and the reason.
 
-    Args:
-        task: ``domain/task``, e.g. ``cartpole/swingup``.
-        seed: the task's random seed for the initial state.
-        Others as ``MjcfSystem``.
+@contextmanager
+def _xml_capture() -> Iterator[None]:
+    """Make every suite task stop at its model: ``Physics.from_xml_string`` raises
+    ``_Captured``. Each task function builds its physics from the MJCF its own
+    arguments choose (cartpole's two poles, swimmer's links, manipulator's peg), so
+    this gives every task's exact model without building its physics and task."""
+    from dm_control.mujoco import Physics
+
+    def capture(cls: type, xml_string: str, assets: dict[str, Any] | None = None) -> None:
+        raise _Captured(xml_string, assets or {})
+
+    with mock.patch.object(Physics, "from_xml_string", classmethod(capture)):
+        yield
+
+
+@contextmanager
+def _quiet() -> Iterator[None]:
+    """No warnings while models are only inspected (cheetah's deprecated settotalmass)."""
+    absl = logging.getLogger("absl")
+    level = absl.level
+    absl.setLevel(logging.ERROR)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            yield
+    finally:
+        absl.setLevel(level)
+
+
+def _explorable_xml(xml: str, assets: dict[str, Any]) -> bool:
+    """``unsupported_reason`` of the model of ``xml`` is ``None``, compiled cheaply.
+
+    A free or ball joint refuses the model whatever else it holds, so such models
+    are not compiled (dog's meshes take 0.9 s); the others are compiled with 1 x 1
+    builtin textures (a skybox's 800 x 800 gradient took most of the 50 ms per model),
+    which changes nothing ``unsupported_reason`` reads.
     """
+    spec = mujoco.MjSpec.from_string(xml, assets)
+    if any(int(joint.type) not in JOINT_TYPES for joint in spec.joints):
+        return False
+    for texture in spec.textures:
+        if texture.builtin != mujoco.mjtBuiltin.mjBUILTIN_NONE:
+            texture.width = texture.height = 1
+    spec.assets = assets
+    return unsupported_reason(spec.compile()) is None
 
-    def __init__(self, *, task: str, seed: int = 0,
-                 velocity_limit: float | Mapping[str, float] | None = None,
-                 slide_limit: float = 1.0, exclude_joints: Sequence[str] = (),
-                 box_low: Sequence[float] | None = None,
-                 box_high: Sequence[float] | None = None,
-                 grid_dims: Sequence[str] | None = None, grid_bins: int | Sequence[int] = 10,
-                 invariant_features: Sequence[str] = ()) -> None:
-        self.task = task
-        self._env = env = load_task(task, seed)  # keeps the model's owner alive
-        physics = env.physics
-        model = physics.model.ptr
-        reason = unsupported_reason(model)
-        if reason is not None:
-            raise UsageError(f"dm_control task {task}: {reason}")
-        frame_skip = int(round(env.control_timestep() / model.opt.timestep))
-        sim = MujocoSim(model, frame_skip, source=f"dmc:{task}")
-        spec = env.action_spec()
-        self._setup(sim, qpos0=np.array(physics.data.qpos), qvel0=np.array(physics.data.qvel),
-                    u_min=np.broadcast_to(spec.minimum, spec.shape),
-                    u_max=np.broadcast_to(spec.maximum, spec.shape),
-                    velocity_limit=velocity_limit, slide_limit=slide_limit,
-                    exclude_joints=exclude_joints, box_low=box_low, box_high=box_high,
-                    grid_dims=grid_dims, grid_bins=grid_bins,
-                    invariant_features=invariant_features)
+
+def supported_tasks() -> list[str]:
+    """``domain/task`` of every suite task glx can explore (hinge and slide joints only,
+    bounded actuators without internal state), in the suite's order.
+
+    Each task's own model is checked, each distinct model once, without building
+    the task's environment (see ``_xml_capture``): under 3 s and quiet, against ~10 s
+    and an absl warning for ``suite.load`` of every task.
+    """
+    suite = _suite()
+    checked: dict[tuple[str, str], bool] = {}
+    out = []
+    with _quiet(), _xml_capture():
+        for domain, task in suite.ALL_TASKS:
+            try:
+                env = suite.load(domain, task, task_kwargs={"random": 0})
+            except _Captured as captured:
+                xml, assets = captured.args
+                if (domain, xml) not in checked:
+                    checked[domain, xml] = _explorable_xml(xml, assets)
+                ok = checked[domain, xml]
+            else:  # a task that builds its physics some other way
+                ok = unsupported_reason(env.physics.model.ptr) is None
+            if ok:
+                out.append(f"{domain}/{task}")
+    return out

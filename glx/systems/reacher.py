@@ -14,7 +14,9 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from glx.systems.mjcf import MujocoSim, MujocoSystem, resolve_xml
+from glx.systems.checks import finite_number
+from glx.systems.joints import MujocoSystem
+from glx.systems.physics import MujocoSim
 from glx.types import DTYPE
 
 _PI = math.pi
@@ -62,21 +64,19 @@ class Reacher2(MujocoSystem):
                  grid_dims: Sequence[str] = ("joint0", "joint1", "vx", "vy"),
                  grid_bins: Sequence[int] = (20, 20, 10, 10),
                  invariant_features: Sequence[str] = ()) -> None:
+        speed_limit = finite_number("system.speed_limit", speed_limit, positive=True)
+        self.joint_speed_cap = finite_number("system.joint_speed_cap", joint_speed_cap,
+                                             positive=True)
+        self.start_speed = finite_number("system.start_speed", start_speed, positive=True)
         self.sim = sim = MujocoSim.from_xml(xml_path, frame_skip)
-        self.xml_path = resolve_xml(xml_path)
+        self.xml_path = sim.xml_path
         names = sim.joint_names
         if len(names) != 2 or not sim.hinge.all():
             raise ValueError(f"{sim.source}: Reacher2 needs exactly two hinge joints, got "
                              f"{list(names)}")
         self.site = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_SITE, fingertip)
         if self.site < 0:
-            raise ValueError(f"{sim.source}: no site named {fingertip!r}")
-        if not joint_speed_cap > 0:
-            raise ValueError(f"joint_speed_cap must be > 0, got {joint_speed_cap}")
-        self.joint_speed_cap = float(joint_speed_cap)
-        if not start_speed > 0:
-            raise ValueError(f"start_speed must be > 0, got {start_speed}")
-        self.start_speed = float(start_speed)
+            raise ValueError(f"{sim.source}: no site named {fingertip!r} (system.fingertip)")
         self.redrawn_fraction = 0.0
         self.state_names = (f"cos_{names[0]}", f"cos_{names[1]}", f"sin_{names[0]}",
                             f"sin_{names[1]}", "vx", "vy")
