@@ -66,6 +66,32 @@ def test_step_is_batched_finite_and_deterministic(system):
     torch.testing.assert_close(system.step(x, big), system.step(x, system.u_max.expand(7, -1)))
 
 
+def test_step_and_rollout_take_one_state_as_well_as_a_batch(system):
+    gen = torch.Generator().manual_seed(4)
+    x = system.from_box(_box_samples(system, 3))
+    u = system.sample_actions(3, gen)
+    batch = system.step(x, u)
+    one = system.step(x[1], u[1])  # `d_x`, `d_u` -> `d_x`
+    assert one.shape == (system.d_x,)
+    torch.testing.assert_close(one, batch[1], rtol=0, atol=1e-12)
+    assert system.step(system.x0, system.u_max).shape == (system.d_x,)
+    # a rollout from one start state `d_x`: one sequence, or every sequence of a batch
+    actions = system.sample_actions(4, gen)
+    from_x = system.rollout(actions, x[1])
+    assert from_x.shape == (5, system.d_x) and torch.equal(from_x[0], x[1])
+    torch.testing.assert_close(from_x[1], system.step(x[1], actions[0]), rtol=0, atol=1e-12)
+    both = system.rollout(torch.stack([actions, actions]), x[1])
+    assert both.shape == (2, 5, system.d_x)
+    torch.testing.assert_close(both[1], from_x, rtol=0, atol=1e-12)
+    torch.testing.assert_close(system.rollout(actions, x[1:2]), from_x, rtol=0, atol=0)
+    # mixed or wrong shapes are refused by name, not an IndexError deep inside
+    for bad in [(x, u[0]), (x[0], u), (x[:, :-1], u), (x[0], u[0, :0])]:
+        with pytest.raises(ValueError, match="step takes a state `d_x` and an action `d_u`"):
+            system.step(*bad)
+    with pytest.raises(ValueError, match="rollout takes actions"):
+        system.rollout(actions, x)  # one sequence, three starts
+
+
 def test_box_round_trip_and_features(system):
     q = _box_samples(system, 50)
     x = system.from_box(q)

@@ -7,15 +7,34 @@ import os
 import subprocess
 import sys
 
+import mujoco
 import numpy as np
 import pytest
 import torch
 
-from glx.systems import DmcSystem
-from glx.systems.dmc import load_task
+from glx.systems import DmcSystem, dmc
+from glx.systems.dmc import load_task, supported_tasks
+from glx.systems.physics import unsupported_reason
 
 TASKS = ["pendulum/swingup", "acrobot/swingup", "cartpole/swingup", "reacher/easy",
          "point_mass/easy", "finger/spin"]
+#: what ``suite.load`` + ``unsupported_reason`` of every suite task gives (the README's
+#: suite table; measured with dm_control 1.0.x)
+SUPPORTED = [
+    "acrobot/swingup", "acrobot/swingup_sparse", "ball_in_cup/catch", "cartpole/balance",
+    "cartpole/balance_sparse", "cartpole/swingup", "cartpole/swingup_sparse",
+    "cartpole/two_poles", "cartpole/three_poles", "cheetah/run", "finger/spin",
+    "finger/turn_easy", "finger/turn_hard", "hopper/stand", "hopper/hop",
+    "manipulator/bring_ball", "manipulator/bring_peg", "manipulator/insert_ball",
+    "manipulator/insert_peg", "pendulum/swingup", "point_mass/easy", "point_mass/hard",
+    "reacher/easy", "reacher/hard", "stacker/stack_2", "stacker/stack_4", "swimmer/swimmer6",
+    "swimmer/swimmer15", "walker/stand", "walker/walk", "walker/run"]
+#: tasks whose MJCF differs from their domain's first task (poles, links, peg, boxes,
+#: random bodies, terrain), and refused ones (free joints), with cheetah's deprecated
+#: settotalmass warning
+VARIANTS = ["cartpole/three_poles", "swimmer/swimmer15", "manipulator/bring_ball",
+            "manipulator/insert_peg", "stacker/stack_4", "lqr/lqr_6_2", "quadruped/escape",
+            "humanoid/run", "fish/swim", "cheetah/run", "reacher/hard"]
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -89,3 +108,42 @@ def test_task_list_prints_the_tasks_that_work(tmp_path):
     tasks = proc.stdout.split()
     assert set(TASKS) <= set(tasks) and "humanoid/stand" not in tasks
     assert not (tmp_path / "run").exists()
+
+
+def test_supported_tasks_builds_no_environment(monkeypatch):
+    from dm_control.mujoco import Physics
+
+    def no_physics(*args, **kwargs):
+        raise AssertionError("supported_tasks built a physics")
+
+    monkeypatch.setattr(Physics, "__init__", no_physics)
+    assert supported_tasks() == SUPPORTED
+
+
+def test_supported_tasks_is_quick_to_import_and_quiet(tmp_path):
+    code = ("import sys; from glx.systems.dmc import supported_tasks; "
+            "print(supported_tasks()); assert 'torch' not in sys.modules")
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=tmp_path, timeout=120, env=env)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr[-2000:]
+    assert proc.stdout == f"{SUPPORTED}\n"
+    assert list(tmp_path.iterdir()) == []  # no MUJOCO_LOG.TXT
+
+
+@pytest.mark.parametrize("task", VARIANTS)
+def test_the_model_checked_for_a_task_is_the_one_suite_load_builds(task):
+    suite = dmc._suite()
+    domain, _, name = task.partition("/")
+    with dmc._quiet():
+        full = suite.load(domain, name, task_kwargs={"random": 0}).physics.model.ptr
+        with dmc._xml_capture(), pytest.raises(dmc._Captured) as captured:
+            suite.load(domain, name, task_kwargs={"random": 0})
+        xml, assets = captured.value.args
+        model = mujoco.MjModel.from_xml_string(xml, assets)
+        cheap = dmc._explorable_xml(xml, assets)
+    assert (model.nq, model.nv, model.nu, model.na) == (full.nq, full.nv, full.nu, full.na)
+    for field in ("jnt_type", "jnt_bodyid", "jnt_limited", "jnt_range", "actuator_trnid",
+                  "actuator_ctrllimited", "actuator_ctrlrange", "actuator_dyntype"):
+        np.testing.assert_array_equal(getattr(model, field), getattr(full, field), field)
+    assert cheap == (unsupported_reason(full) is None) == (task in SUPPORTED)

@@ -89,13 +89,14 @@ def _explorable_xml(xml: str, assets: dict[str, Any]) -> bool:
     builtin textures (a skybox's 800 x 800 gradient took most of the 50 ms per model),
     which changes nothing ``unsupported_reason`` reads.
     """
+    if not hasattr(mujoco, "MjSpec"):  # mujoco < 3.2: compile it as it is, slowly
+        return unsupported_reason(mujoco.MjModel.from_xml_string(xml, assets)) is None
     spec = mujoco.MjSpec.from_string(xml, assets)
     if any(int(joint.type) not in JOINT_TYPES for joint in spec.joints):
         return False
     for texture in spec.textures:
         if texture.builtin != mujoco.mjtBuiltin.mjBUILTIN_NONE:
             texture.width = texture.height = 1
-    spec.assets = assets
     return unsupported_reason(spec.compile()) is None
 
 

@@ -29,7 +29,7 @@ def checked_x0_qpos(sim: MujocoSim, x0_qpos: Sequence[float]) -> np.ndarray:
         if m.jnt_limited[j] and not lo <= value <= hi:
             unit = "rad" if sim.hinge[j] else "m"
             raise ValueError(f"system.x0_qpos[{int(m.jnt_qposadr[j])}]={value:g} {unit} is "
-                             f"outside joint {name!r}'s range [{lo:g}, {hi:g}] {unit}")
+                             f"outside the range [{lo:g}, {hi:g}] {unit} of joint {name!r}")
     return qpos
 
 
