@@ -70,7 +70,7 @@ class MujocoSystem(System):
         return x
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
 class JointTask:
     """Where and how to explore a physics, apart from the physics itself.
 
@@ -155,9 +155,10 @@ class JointStateSystem(MujocoSystem):
     unactuated target) that are not part of the state: each step starts them
     from x0's position and velocity, and they leave the box and the grid.
 
-    Every setting is checked before the rollouts run, each once: the physics'
-    model by ``MujocoSim``, the task's own values by ``JointTask``, the task
-    against the model here.
+    Each setting is checked once: the physics' model by ``MujocoSim``, the task's
+    own values by ``JointTask`` and the task against the model here, before the
+    bang-bang rollouts; the box, grid and x0 by ``System``'s constructor after them
+    (the box may come from their estimate).
 
     Args:
         sim: the physics.
