@@ -264,6 +264,12 @@ class ExactGPModel(DynamicsModel):
         states, var = self.predictor.mean_rollout(f0, actions, self.targets.weights, variance)
         return states, (var + self.predictor.noise_var if variance else None)
 
+    def mean_rollout_jacobian(self, f0: Tensor, actions: Tensor) -> tuple[Tensor, Tensor]:
+        """``DynamicsModel.mean_rollout_jacobian`` by forward mode through the predictor."""
+        self._require_fit("mean_rollout_jacobian")
+        with torch.no_grad():
+            return self.predictor.mean_rollout_jacobian(f0, actions, self.targets.weights)
+
     def hyperparameters(self) -> dict[str, list]:
         """Fitted hyperparameters in the model's scaled units, per output."""
         self._require_fit("hyperparameters")

@@ -146,6 +146,41 @@ class ExactPredictor:
         """
         return _Rollout.apply(f0, actions, self, delta, variance)
 
+    def mean_rollout_jacobian(self, f0: Tensor, actions: Tensor, delta: Tensor | None
+                              ) -> tuple[Tensor, Tensor]:
+        """The mean rollout and ``d x_t / d (u_0..u_{H-1})`` by forward mode.
+
+        Each step's input Jacobian of the mean, ``d mu_j / d z = weight_j *
+        (sum_n c_n xs_n - (sum_n c_n) zs)`` with ``c_n = alpha_jn k_jn`` (one more
+        matmul than the mean), is chained through time:
+        ``J_{t+1} = (A_t + diag(delta)) J_t + B_t E_t`` with ``A_t``, ``B_t`` its
+        state and action blocks and ``E_t`` placing ``u_t``'s columns.
+
+        Returns:
+            States `b x (H+1) x d_f` and their Jacobian `b x (H+1) x d_f x (H d_u)`.
+        """
+        b, horizon, d_u = actions.shape
+        d_f = f0.shape[-1]
+        f, jac = f0, f0.new_zeros(b, d_f, horizon * d_u)
+        states, jacobians = [f0], [jac]
+        for t in range(horizon):
+            z = torch.cat([f, actions[:, t]], dim=-1)
+            mean, _, zs, k, _, _ = self._forward(z, variance=False)
+            c = k.mul_(self.alpha[:, None, :])
+            dzs = torch.baddbmm(zs * -mean[..., None], c, self.x_scaled)  # m x b x D
+            grad = (dzs * self._weight3).transpose(0, 1)  # b x m x D
+            step = grad[..., :d_f]
+            nxt = mean.transpose(0, 1)
+            if delta is not None:
+                step = step + torch.diag(delta)
+                nxt = nxt + f * delta
+            jac = torch.bmm(step, jac)
+            jac[..., t * d_u:(t + 1) * d_u] += grad[..., d_f:]
+            states.append(nxt)
+            jacobians.append(jac)
+            f = nxt
+        return torch.stack(states, dim=1), torch.stack(jacobians, dim=1)
+
     def _backward(self, zs: Tensor, k: Tensor, v: Tensor | None, positive: Tensor | None,
                   grad_mean: Tensor | None, grad_var: Tensor | None) -> Tensor:
         """d loss / d z of one prediction, from the loss's gradients in mean and variance.
