@@ -34,11 +34,19 @@ class Proposal:
             `d_x`, or ``None``.
         info: what to log under ``plan/``: scalars (objective values, iterations,
             times; also in TensorBoard) and per-restart lists (``metrics.jsonl`` only).
+        segment_start: the step of the executed rollout where the informative
+            segment begins (after ``M`` steering steps; 0 for a method that explores
+            from x0), or ``None`` for a method without one (random).
+        planned: the GP states the method's objective assumed along that segment,
+            `S x d_f` (iGlob's eq. 17 rollout from x̄0, Glob's eq. 16 rollout from
+            the predicted x_{M+1}, ...), or ``None``.
     """
 
     actions: Tensor
     target: Tensor | None = None
     info: dict[str, float | list[float]] = field(default_factory=dict)
+    segment_start: int | None = None
+    planned: Tensor | None = None
 
 
 class Method(ABC):

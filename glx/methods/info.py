@@ -5,6 +5,7 @@ from __future__ import annotations
 import torch
 
 from glx.methods.base import Proposal, check_horizon
+from glx.methods.objectives import segment_score
 from glx.methods.planned import PlannedMethod
 from glx.models.base import DynamicsModel
 from glx.planning.base import Planner
@@ -14,14 +15,17 @@ from glx.systems.base import System
 class Info(PlannedMethod):
     """Maximise the entropy sum along a ``T``-step mean rollout from ``x0`` (eq. 11).
 
-    Executes ``T`` actions.
+    Executes ``T`` actions. ``objective="logdet"`` maximises the trajectory's joint
+    information instead (``glx.planning.trajectory_information``): the entropy sum
+    counts correlated points of a lingering trajectory as independent.
     """
 
     label, family, order = "info", "information", 2
 
-    def __init__(self, *, T: int, planner: Planner) -> None:
+    def __init__(self, *, T: int, planner: Planner, objective: str = "entropy_sum") -> None:
         super().__init__(planner=planner)
         self.T = check_horizon("T", T)
+        self.objective, self.score = objective, segment_score(objective)
 
     @property
     def rollout_length(self) -> int:
@@ -30,5 +34,6 @@ class Info(PlannedMethod):
     def propose(self, model: DynamicsModel, system: System,
                 generator: torch.Generator) -> Proposal:
         f0 = system.features(system.x0)
-        _, actions, res = self.informative_trajectory(model, system, self.T, generator, f0=f0)
+        _, actions, res = self.informative_trajectory(model, system, self.T, generator, f0=f0,
+                                                      score=self.score)
         return Proposal(actions=actions, info=res.summary("trajectory"))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import torch
 from torch import Tensor
@@ -20,6 +20,8 @@ from glx.systems.base import System
 from glx.types import DTYPE
 
 Weight = float | Sequence[float]
+#: ``(model, start GP states b x d_f, actions b x T x d_u) -> b``: a trajectory's value
+Score = Callable[[DynamicsModel, Tensor, Tensor], Tensor]
 
 
 class PlannedMethod(Method):
@@ -86,13 +88,16 @@ class PlannedMethod(Method):
         return system.from_box(res.x[:nb]), res.x[nb:], res
 
     def informative_trajectory(self, model: DynamicsModel, system: System, T: int,
-                               gen: torch.Generator, f0: Tensor | None = None
+                               gen: torch.Generator, f0: Tensor | None = None,
+                               score: Score = trajectory_entropy
                                ) -> tuple[Tensor | None, Tensor, PlanResult]:
         """Maximise the entropy sum along a T-step mean rollout (eqs. 11, 16, 17).
 
         Args:
             f0: fixed start GP state (eqs. 11, 16); ``None`` makes the start state
                 a decision variable bounded by the evaluation box (eq. 17).
+            score: what is maximised, ``score(model, start states b x d_f, actions
+                b x T x d_u) -> b``; default the entropy sum (the paper's).
 
         Returns:
             ``(x̄0, actions T x d_u, result)``; ``x̄0`` (system coordinates) is
@@ -107,7 +112,7 @@ class PlannedMethod(Method):
         def objective(z: Tensor) -> Tensor:
             start = (f0.expand(len(z), -1) if f0 is not None
                      else system.features(system.from_box(z[:, :nb])))
-            return -trajectory_entropy(model, start, z[:, nb:].reshape(len(z), T, -1))
+            return -score(model, start, z[:, nb:].reshape(len(z), T, -1))
 
         res = self.planner.minimize(objective, lower, upper, gen)
         x_bar = system.from_box(res.x[:nb]) if f0 is None else None

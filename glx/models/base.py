@@ -145,6 +145,27 @@ class DynamicsModel(ABC):
             states.append(f)
         return torch.stack(states, dim=1), torch.stack(variances, dim=1) if variance else None
 
+    # ------------------------------------------------- joint (co)variances
+    def covariance_points(self, f: Tensor, u: Tensor) -> Any:
+        """What ``covariance`` needs of the inputs ``(f, u)`` (`... x P x d_f`, `... x P x
+        d_u`), computed once so a fixed set (a reference set) is not redone per call.
+
+        Optional: the joint objectives (``method.objective=logdet``, ``method=mi``)
+        need it; a model without joint posterior covariances raises here.
+        """
+        raise NotImplementedError(f"{type(self).__name__} gives no joint posterior "
+                                  "covariances (needed by the logdet and mi objectives)")
+
+    def covariance(self, a: Any, b: Any) -> Tensor:
+        """The posterior covariance of the latent next state between two point sets
+        (``covariance_points``), per output: `... x d_f x A x B` (no noise)."""
+        raise NotImplementedError(f"{type(self).__name__} gives no joint posterior "
+                                  "covariances (needed by the logdet and mi objectives)")
+
+    def noise_variance(self) -> Tensor:
+        """The observation noise variance per output, `d_f` (what eq. 6 adds)."""
+        raise NotImplementedError(f"{type(self).__name__} does not state its noise")
+
     def mean_rollout_jacobian(self, f0: Tensor, actions: Tensor) -> tuple[Tensor, Tensor]:
         """The mean rollout (eq. 15) and its Jacobian in the actions, for least squares.
 

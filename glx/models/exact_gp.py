@@ -11,7 +11,7 @@ from torch import Tensor
 from glx.models.base import DynamicsModel
 from glx.models.fitting import FitOutcome, FitStatus, fit_report, fit_with_fallback
 from glx.models.mll import maximise_mll
-from glx.models.predictor import ExactPredictor
+from glx.models.predictor import CovariancePoints, ExactPredictor
 from glx.models.transforms import BoundsInputTransform, RmsOutcomeTransform, Targets
 from glx.types import DTYPE
 
@@ -269,6 +269,17 @@ class ExactGPModel(DynamicsModel):
         self._require_fit("mean_rollout_jacobian")
         with torch.no_grad():
             return self.predictor.mean_rollout_jacobian(f0, actions, self.targets.weights)
+
+    def covariance_points(self, f: Tensor, u: Tensor) -> CovariancePoints:
+        self._require_fit("covariance_points")
+        return self.predictor.covariance_points(torch.cat([f, u], dim=-1))
+
+    def covariance(self, a: CovariancePoints, b: CovariancePoints) -> Tensor:
+        return self.predictor.covariance(a, b)
+
+    def noise_variance(self) -> Tensor:
+        self._require_fit("noise_variance")
+        return self.predictor.noise_var
 
     def hyperparameters(self) -> dict[str, list]:
         """Fitted hyperparameters in the model's scaled units, per output."""

@@ -7,6 +7,8 @@ then the ``|a|^2 + |b|^2 - 2 a.b`` expansion, clamped at zero. Two forms:
 * ``se_kernel``: the training kernel ``K`` (`b x N x N`) that the fit
   (``mll.mll_and_grad``), the reference eq. 3 (``mll.log_marginal_likelihood``) and
   the predictor's factor (``ExactPredictor.build``) all use;
+* ``se_cross_kernel``: between two sets of points, out of place (autograd-safe),
+  for posterior covariances between trajectories and reference sets;
 * ``se_cross_kernel_log``: the predictor's test-time kernel in its hot loop, which
   adds ``log sf2`` inside the exponential instead of multiplying by ``sf2`` after it.
   That saves one `b x N` pass per prediction but rounds differently from
@@ -75,6 +77,23 @@ def se_train_kernel(z: Tensor, lengthscale: Tensor,
     """
     zs, _, sq = centre(z / lengthscale[:, None, :])
     return se_kernel(zs, sq, outputscale, zero_diagonal=True), zs
+
+
+def se_cross_kernel(a: Tensor, a_sq: Tensor, b: Tensor, b_sq: Tensor,
+                    outputscale: Tensor) -> Tensor:
+    """Eq. 2's kernel between two point sets (without noise), differentiable.
+
+    Args:
+        a, b: centred scaled inputs (one centre for both), `... x m x A x D` and
+            `... x m x B x D` (leading dimensions broadcast).
+        a_sq, b_sq: their squared norms, `... x m x A` and `... x m x B`.
+        outputscale: ``sf2``, `m`.
+
+    Returns:
+        `... x m x A x B`.
+    """
+    d2 = a_sq[..., :, None] + b_sq[..., None, :] - 2 * a @ b.transpose(-1, -2)
+    return outputscale[:, None, None] * torch.exp(-0.5 * d2.clamp_min(0.0))
 
 
 def se_cross_kernel_log(zs: Tensor, x_scaled_t: Tensor, x_sq: Tensor,

@@ -17,7 +17,23 @@ from functools import cached_property
 import torch
 from torch import Tensor
 
-from glx.models.kernels import centre, se_cross_kernel_log, se_kernel
+from glx.models.kernels import centre, se_cross_kernel, se_cross_kernel_log, se_kernel
+
+
+@dataclass(frozen=True)
+class CovariancePoints:
+    """What the posterior covariance (eq. 6 between points) needs of a set of inputs.
+
+    Attributes:
+        zs: centred scaled inputs, `... x m x P x D`; sq: their squared norms,
+            `... x m x P`.
+        v: ``L^-1 k(X, z)``, `... x m x N x P`, so that the posterior covariance is
+            ``k(a, b) - v_a' v_b``.
+    """
+
+    zs: Tensor
+    sq: Tensor
+    v: Tensor
 
 
 @dataclass(frozen=True)
@@ -145,6 +161,20 @@ class ExactPredictor:
             units, no noise) or ``None``; differentiable through ``_Rollout``.
         """
         return _Rollout.apply(f0, actions, self, delta, variance)
+
+    def covariance_points(self, z: Tensor) -> CovariancePoints:
+        """The terms of ``covariance`` for inputs ``z`` (`... x P x D`), differentiable."""
+        zs = torch.addcmul(-self.center, z[..., None, :, :], self._weight3)  # ... m x P x D
+        sq = (zs * zs).sum(-1)
+        kx = se_cross_kernel(self.x_scaled, self.x_sq, zs, sq, self.outputscale)  # m x N x P
+        return CovariancePoints(zs, sq, self._chol_inv @ kx)
+
+    def covariance(self, a: CovariancePoints, b: CovariancePoints) -> Tensor:
+        """Posterior covariance of the latent outputs between two point sets (eq. 6),
+        ``k(a, b) - k(a, X) (K + s_n^2 I)^-1 k(X, b)``, in output units,
+        `... x m x A x B` (the noise is not included)."""
+        k = se_cross_kernel(a.zs, a.sq, b.zs, b.sq, self.outputscale)
+        return (k - a.v.transpose(-1, -2) @ b.v) * self.var_scale[:, None, None]
 
     def mean_rollout_jacobian(self, f0: Tensor, actions: Tensor, delta: Tensor | None
                               ) -> tuple[Tensor, Tensor]:

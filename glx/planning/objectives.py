@@ -10,6 +10,9 @@ the data.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import torch
 from torch import Tensor
 
@@ -28,20 +31,22 @@ def point_entropy(model: DynamicsModel, f: Tensor, u: Tensor) -> Tensor:
     return model.entropy(f, u)
 
 
-def trajectory_entropy(model: DynamicsModel, f0: Tensor, actions: Tensor) -> Tensor:
+def trajectory_entropy(model: DynamicsModel, f0: Tensor, actions: Tensor,
+                       start: int = 0) -> Tensor:
     """Sum of differential entropies along a mean rollout (eqs. 11, 16, 17; eq. 8 summed).
 
-    ``sum_{t=0}^{T-1} H[f(x_t, u_t)]`` with ``x_{t+1} = mu(x_t, u_t)``. (Eq. 11 is
+    ``sum_{t=start}^{T-1} H[f(x_t, u_t)]`` with ``x_{t+1} = mu(x_t, u_t)``. (Eq. 11 is
     written with variances; glx uses the entropy form of eqs. 16-17 for all.)
 
     Args:
         f0: start GP states `b x d_f`; actions `b x T x d_u`.
+        start: the first step of the scored segment (the paper's problems: 0).
 
     Returns:
         `b`.
     """
     _, var = model.mean_rollout(f0, actions)
-    return gaussian_entropy(var).sum(-1)
+    return gaussian_entropy(var[:, start:]).sum(-1)
 
 
 def reach_cost(model: DynamicsModel, f0: Tensor, actions: Tensor, target: Tensor,
@@ -91,3 +96,96 @@ def reach_residuals(model: DynamicsModel, f0: Tensor, actions: Tensor, target: T
     jacobian = torch.cat([(jac[:, :-1] * q[:, None]).reshape(b, -1, n), jac_u,
                           jac[:, -1] * q_t[:, None]], dim=1)
     return residuals, jacobian
+
+
+def _half_logdet(a: Tensor) -> Tensor:
+    """``1/2 log det`` of positive-definite matrices `... x T x T` (NaN where not PD)."""
+    chol, info = torch.linalg.cholesky_ex(a)
+    half = chol.diagonal(dim1=-2, dim2=-1).log().sum(-1)
+    return torch.where(info == 0, half, torch.full_like(half, float("nan")))
+
+
+def _segment_points(model: DynamicsModel, f0: Tensor, actions: Tensor, start: int) -> Any:
+    """The covariance points of a mean rollout's inputs ``(x_t, u_t)``, ``t >= start``."""
+    states, _ = model.mean_rollout(f0, actions, variance=False)
+    return model.covariance_points(states[:, start:-1], actions[:, start:])
+
+
+def trajectory_information(model: DynamicsModel, f0: Tensor, actions: Tensor,
+                           start: int = 0) -> Tensor:
+    """The information a trajectory's observations give about the GP (a log-determinant).
+
+    ``sum_j 1/2 log det(I + Sigma_j(tau, tau) / s2_n,j)`` over the inputs
+    ``tau = {(x_t, u_t) : start <= t < T}`` of the mean rollout (eq. 15), with
+    ``Sigma_j`` the posterior covariance of output ``j`` under the current fit: the
+    mutual information between the observations along ``tau`` and the GP, so
+    correlated points count once. The entropy sum of eqs. 11, 16 and 17 is its
+    diagonal (independent-points) form, up to constants.
+
+    Args:
+        f0: start GP states `b x d_f`; actions `b x T x d_u`.
+        start: the first step of the scored segment.
+
+    Returns:
+        `b` (NaN where a matrix was not positive definite).
+    """
+    pts = _segment_points(model, f0, actions, start)
+    cov = model.covariance(pts, pts)  # b x m x T' x T'
+    eye = torch.eye(cov.shape[-1], dtype=cov.dtype)
+    return _half_logdet(eye + cov / model.noise_variance()[:, None, None]).sum(-1)
+
+
+@dataclass(frozen=True)
+class ReferenceSet:
+    """Fixed inputs ``Z_R`` and the factors of their posterior covariance under one fit.
+
+    Attributes:
+        points: ``model.covariance_points`` of ``Z_R``.
+        chol: Cholesky factors of ``Sigma_j(R, R)`` (with a relative jitter of
+            ``JITTER`` on its diagonal), `m x R x R`.
+    """
+
+    points: Any
+    chol: Tensor
+
+    JITTER = 1e-8
+
+    @classmethod
+    def build(cls, model: DynamicsModel, f: Tensor, u: Tensor) -> ReferenceSet:
+        """The reference set ``Z_R = (f, u)`` (`R x d_f`, `R x d_u`) under ``model``'s fit."""
+        with torch.no_grad():
+            points = model.covariance_points(f, u)
+            cov = model.covariance(points, points)
+            scale = cov.diagonal(dim1=-2, dim2=-1).mean(-1).clamp_min(1e-300)
+            eye = torch.eye(cov.shape[-1], dtype=cov.dtype)
+            chol, info = torch.linalg.cholesky_ex(cov + cls.JITTER * scale[:, None, None] * eye)
+            if bool(info.any()):
+                chol = torch.linalg.cholesky(cov + 1e-6 * scale[:, None, None] * eye)
+        return cls(points, chol)
+
+
+def mutual_information(model: DynamicsModel, f0: Tensor, actions: Tensor,
+                       reference: ReferenceSet, start: int = 0) -> Tensor:
+    """What a trajectory's observations tell about the GP at a reference set.
+
+    ``I(y_tau; f(Z_R) | D) = sum_j 1/2 [log det(Sigma_j(tau, tau) + s2_n,j I)
+    - log det(Sigma_j(tau, tau) - Sigma_j(tau, R) Sigma_j(R, R)^-1 Sigma_j(R, tau)
+    + s2_n,j I)]`` over the mean rollout's inputs ``tau`` (steps ``start`` on), with
+    ``Sigma_j`` the posterior covariances under the current fit (Krause, Singh &
+    Guestrin 2008; Capone et al. 2020).
+
+    Args:
+        f0: start GP states `b x d_f`; actions `b x T x d_u`.
+        reference: the reference set's factors under this fit.
+        start: the first step of the scored segment.
+
+    Returns:
+        `b` (NaN where a matrix was not positive definite).
+    """
+    pts = _segment_points(model, f0, actions, start)
+    cov = model.covariance(pts, pts)  # b x m x T x T
+    cross = model.covariance(pts, reference.points)  # b x m x T x R
+    w = torch.linalg.solve_triangular(reference.chol, cross.transpose(-1, -2), upper=False)
+    noise = model.noise_variance()[:, None, None] * torch.eye(cov.shape[-1], dtype=cov.dtype)
+    conditioned = cov - w.transpose(-1, -2) @ w
+    return (_half_logdet(cov + noise) - _half_logdet(conditioned + noise)).sum(-1)

@@ -1,0 +1,54 @@
+"""Reach: a global-local method whose informative segment starts where the system can get."""
+
+from __future__ import annotations
+
+import torch
+
+from glx.methods.base import Proposal, check_horizon
+from glx.methods.objectives import segment_score
+from glx.methods.planned import PlannedMethod
+from glx.models.base import DynamicsModel
+from glx.planning.base import Planner
+from glx.systems.base import System
+
+
+class Reach(PlannedMethod):
+    """One ``(M + T)``-step mean rollout from ``x0`` with every action free, maximising
+    the information of its last ``T`` steps.
+
+    ``max_{u_0..u_{M+T-1}} sum_{t=M}^{M+T-1} H[f(x_t, u_t)]`` with ``x_0 = x0`` and
+    ``x_{t+1} = mu(x_t, u_t)`` (eq. 15), the entropy sum of eqs. 16-17 scored on the
+    last ``T`` steps only (``objective="logdet"``: their joint information,
+    ``glx.planning.trajectory_information``). Unlike iGlob (eqs. 17, 18) no start
+    state is a free variable: the segment begins wherever the model says the first
+    ``M`` actions take the system, so nothing is planned from a state the model
+    cannot reach, and no steering target can lie out of reach. The horizons are
+    iGlob's of Table 1 (``M + T`` actions executed).
+
+    Args:
+        M: steps before the scored segment; T: steps scored.
+        planner: the optimiser.
+        objective: ``entropy_sum`` or ``logdet``.
+    """
+
+    label, family, order = "reach", "global-local", 5
+
+    def __init__(self, *, M: int, T: int, planner: Planner,
+                 objective: str = "entropy_sum") -> None:
+        super().__init__(planner=planner)
+        self.M, self.T = check_horizon("M", M, minimum=0), check_horizon("T", T)
+        self.objective, self.score = objective, segment_score(objective, start=self.M)
+
+    @property
+    def rollout_length(self) -> int:
+        return self.M + self.T
+
+    def propose(self, model: DynamicsModel, system: System,
+                generator: torch.Generator) -> Proposal:
+        f0 = system.features(system.x0)
+        _, actions, res = self.informative_trajectory(model, system, self.rollout_length,
+                                                      generator, f0=f0, score=self.score)
+        with torch.no_grad():
+            states, _ = model.mean_rollout(f0[None], actions[None], variance=False)
+        return Proposal(actions=actions, info=res.summary("trajectory"),
+                        segment_start=self.M, planned=states[0, self.M:])
