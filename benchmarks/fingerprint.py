@@ -82,22 +82,23 @@ def run_cases(python: str, out: Path, names: list[str]) -> dict[str, Any]:
     return result
 
 
-def _diff(a: Any, b: Any, path: str, out: list[str]) -> None:
+def _diff(a: Any, b: Any, path: str, out: list[str], added: bool = False) -> None:
     if isinstance(a, dict) and isinstance(b, dict):
-        for k in sorted(set(a) | set(b)):
-            _diff(a.get(k, "<missing>"), b.get(k, "<missing>"), f"{path}/{k}", out)
+        for k in sorted(set(a) | set(b)) if not added else sorted(a):
+            _diff(a.get(k, "<missing>"), b.get(k, "<missing>"), f"{path}/{k}", out, added)
     elif isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
         for i, (x, y) in enumerate(zip(a, b, strict=True)):
-            _diff(x, y, f"{path}[{i}]", out)
+            _diff(x, y, f"{path}[{i}]", out, added)
     elif a != b:
         out.append(f"{path}: {a!r} != {b!r}"[:300])
 
 
-def compare(before: dict[str, Any], after: dict[str, Any]) -> list[str]:
-    """Every difference between two fingerprint files, as ``case/key: a != b`` lines."""
+def compare(before: dict[str, Any], after: dict[str, Any], added: bool = False) -> list[str]:
+    """Every difference between two fingerprint files, as ``case/key: a != b`` lines;
+    with ``added``, keys that only ``after`` has (new record entries) are no difference."""
     out: list[str] = []
     for name in sorted(set(before) & set(after)):
-        _diff(before[name], after[name], name, out)
+        _diff(before[name], after[name], name, out, added)
     return out
 
 
@@ -109,12 +110,15 @@ def main() -> None:
     parser.add_argument("--write", type=Path, help="write the fingerprints here (JSON)")
     parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
     parser.add_argument("--compare", nargs=2, type=Path, metavar=("BEFORE", "AFTER"))
+    parser.add_argument("--allow-added", action="store_true",
+                        help="with --compare: record keys only AFTER has are no difference")
     args = parser.parse_args()
     if args.compare:
         a, b = (json.loads(p.read_text()) for p in args.compare)
-        diffs = compare(a, b)
+        diffs = compare(a, b, args.allow_added)
+        what = "every value of BEFORE's records" if args.allow_added else "every record"
         print("\n".join(diffs) if diffs else
-              f"identical: {len(set(a) & set(b))} cases, every record and data array")
+              f"identical: {len(set(a) & set(b))} cases, {what} and data array")
         sys.exit(1 if diffs else 0)
     if args.out is None or args.write is None:
         parser.error("--out and --write are needed to run the cases")

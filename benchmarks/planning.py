@@ -78,14 +78,22 @@ class ComparingPlanner(LbfgsbPlanner):
 
 
 def run_cells(systems: list[str], methods: list[str], seeds: list[int], out: Path) -> None:
+    """Every run (rows of a finished run are read back, so the benchmark resumes)."""
     for system in systems:
         for method in methods:
             for seed in seeds:
+                run_dir = out / f"{system}_{method}_seed{seed}"
+                saved = run_dir / "planning_rows.json"
+                if saved.is_file():
+                    ROWS.extend(json.loads(saved.read_text()))
+                    continue
                 ComparingPlanner.context = {"system": system, "method": method, "seed": seed}
                 ComparingPlanner.previous = {}
                 cfg = glx.compose([f"system={system}", f"method={method}", f"seed={seed}",
                                    "progress=false", "planner._target_=__main__.ComparingPlanner"])
-                run(cfg, out / f"{system}_{method}_seed{seed}")
+                first = len(ROWS)
+                run(cfg, run_dir)
+                saved.write_text(json.dumps(ROWS[first:]))
                 print(f"{system} {method} seed {seed}: {len(ROWS)} problems so far", flush=True)
 
 

@@ -11,6 +11,8 @@ A run dir (``outputs/runs/...``) holds
 ``metrics.jsonl``  one ``Record`` per iteration (``METRICS``)
 ``tb/``            the same scalars for TensorBoard (``TENSORBOARD``)
 ``data.npz``       every transition (``glx.data.Transitions``, ``DATA``)
+``paths.npz``      per iteration, the executed and the model-predicted paths, the
+                   method's planned segment and its target (``Paths``, ``PATHS``)
 ``model.pt``       the last fitted model (``DynamicsModel.save``, ``MODEL``)
 ``checkpoint.pt``  what ``resume=true`` needs after an iteration (``CHECKPOINT``)
 ``.hydra/``        Hydra's files of the launch that started the run
@@ -41,6 +43,7 @@ if TYPE_CHECKING:
 
 CONFIG, DESCRIPTION, METRICS = "config.yaml", "run.json", "metrics.jsonl"
 TENSORBOARD, DATA, MODEL, CHECKPOINT = "tb", "data.npz", "model.pt", "checkpoint.pt"
+PATHS = "paths.npz"
 HYDRA = ".hydra"
 HYDRA_CONFIG = f"{HYDRA}/config.yaml"  # Hydra's copy of the launch's config
 #: the record families that hold one value per GP-state dimension (eqs. 20-24)
@@ -49,6 +52,9 @@ DIMENSION_METRICS = ("onestep_rmse", "onestep_mape", "longterm_rmse", "longterm_
 SCALAR_METRICS = ("exploration_ratio", "entropy_sum")
 #: the timed phases of an iteration (``Record.time``)
 PHASES = ("fit", "plan", "execute", "evaluate")
+#: ``plan.target_reached``: the executed rollout came this close to the target, in box
+#: half-widths (the distance of ``plan.target_closest_distance``)
+REACHED_WITHIN = 0.25
 #: the record's values that measure the machine, not the run (they differ between reruns)
 MACHINE_KEYS = ("time", "wall_s", "peak_rss_mb")
 log = logging.getLogger("glx.run")
@@ -129,6 +135,8 @@ class RunDescription:
         method, family, order: the method's label, its kind (``Method.family``) and
             its place in tables (``Method.order``).
         n_iter: iterations the run's config asks for.
+        projection: two box coordinates a trajectory figure draws by default
+            (``System.default_projection``); box_low, box_high: the evaluation box.
         status: ``running``, ``complete``, ``interrupted``, ``failed`` or
             ``refused`` (a sweep's job whose settings were refused before it started);
             message: what stopped a run that did not complete.
@@ -143,6 +151,9 @@ class RunDescription:
     family: str
     order: int
     n_iter: int
+    projection: list[str] = field(default_factory=list)
+    box_low: list[float] = field(default_factory=list)
+    box_high: list[float] = field(default_factory=list)
     status: str = "running"
     message: str = ""
 
@@ -154,7 +165,8 @@ class RunDescription:
                    feature_units=list(system.feature_units) or [""] * system.d_f,
                    feature_labels=list(system.feature_labels), box_names=list(system.box_names),
                    method=method.label, family=method.family, order=int(method.order),
-                   n_iter=int(n_iter))
+                   n_iter=int(n_iter), projection=list(system.default_projection()),
+                   box_low=system.box_low.tolist(), box_high=system.box_high.tolist())
 
     @classmethod
     def refused(cls, message: str) -> RunDescription:
@@ -246,10 +258,63 @@ class RunDir:
         return self.path.is_dir() and any(p.name != HYDRA and p.suffix != ".log"
                                           for p in self.path.iterdir())
 
+    def paths(self) -> Paths | None:
+        """``paths.npz`` (``None`` for a run that wrote none)."""
+        return Paths.load(self / PATHS) if (self / PATHS).is_file() else None
+
     def remove_if_unused(self) -> None:
         """Remove the dir if it holds nothing but Hydra's files (a refused launch's)."""
         if self.path.is_dir() and not self.has_run():
             shutil.rmtree(self.path)
+
+
+@dataclass
+class Paths:
+    """Where each iteration went, in box coordinates (``paths.npz``).
+
+    Per iteration (rows), NaN-padded to the longest rollout: ``executed`` the true
+    states, ``predicted`` the planning model's mean rollout of the executed actions
+    from x0, ``planned`` the method's own planned informative segment (iGlob's eq. 17
+    rollout from x̄0, ...), each `n x (H+1) x d_box`; ``target`` the steered-to
+    state, `n x d_box` (NaN: none); ``segment_start`` (-1: none) and ``iteration``,
+    `n`.
+    """
+
+    iteration: list[int] = field(default_factory=list)
+    segment_start: list[int] = field(default_factory=list)
+    executed: list[Any] = field(default_factory=list)
+    predicted: list[Any] = field(default_factory=list)
+    planned: list[Any] = field(default_factory=list)
+    target: list[Any] = field(default_factory=list)
+
+    FIELDS = ("iteration", "segment_start", "executed", "predicted", "planned", "target")
+
+    def keep_before(self, iteration: int) -> Paths:
+        rows = [i for i, it in enumerate(self.iteration) if it < iteration]
+        return Paths(*([getattr(self, f)[i] for i in rows] for f in self.FIELDS))
+
+    def save(self, path: Path) -> None:
+        import numpy as np
+
+        def padded(rows: list[Any]) -> Any:
+            width = max(len(r) for r in rows)
+            out = np.full((len(rows), width, rows[0].shape[-1]), np.nan)
+            for i, r in enumerate(rows):
+                out[i, :len(r)] = r
+            return out
+
+        arrays = {"iteration": np.asarray(self.iteration),
+                  "segment_start": np.asarray(self.segment_start),
+                  "executed": padded(self.executed), "predicted": padded(self.predicted),
+                  "planned": padded(self.planned), "target": np.stack(self.target)}
+        atomic_write(path, lambda fh: np.savez(fh, **arrays))
+
+    @classmethod
+    def load(cls, path: Path) -> Paths:
+        import numpy as np
+
+        with np.load(path) as npz:
+            return cls(*(list(npz[f]) for f in cls.FIELDS))
 
 
 def is_complete(run_dir: str | Path) -> bool:

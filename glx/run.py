@@ -12,20 +12,23 @@ import numpy as np
 import torch
 from omegaconf import DictConfig
 from threadpoolctl import threadpool_limits
+from torch import Tensor
 from tqdm import tqdm
 
 from glx.build import build
 from glx.data import Transitions, finite_prefix
 from glx.errors import RunInterrupted
-from glx.evaluation import Evaluator, entropy_sum, planned_entropy_sum, target_info
+from glx.evaluation import Evaluator, entropy_sum, predicted_path, segment_info, target_info
 from glx.evaluation.diagnostics import fit_record
-from glx.methods.base import Method, propose_or_fall_back
+from glx.methods.base import Method, Proposal, propose_or_fall_back
 from glx.models.base import DynamicsModel
 from glx.outputs import (
     CHECKPOINT,
     DATA,
     MODEL,
+    PATHS,
     PHASES,
+    Paths,
     Record,
     RunDescription,
     RunDir,
@@ -37,6 +40,7 @@ from glx.resume import check_resume, resume_mode
 from glx.runlog import RunLogger, config_hparams, peak_rss_mb, phase_timer
 from glx.signals import Stop, stop_on_signals
 from glx.systems.base import System
+from glx.types import DTYPE
 
 log = logging.getLogger(__name__)
 
@@ -89,7 +93,10 @@ def _run(cfg: DictConfig, output_dir: str | Path | None) -> list[Record]:
     # wall_s: seconds since run() began, added to what an earlier launch had spent
     earlier = logger.records[-1].wall_s if logger.records else None
     clock = _Clock(start_time, earlier or 0.0)
-    loop = _Loop(cfg, out, system, model, method, evaluator, data, method_gen, logger, clock)
+    paths = out.paths() if ckpt is not None else None
+    paths = paths.keep_before(done + 1) if paths is not None else Paths()
+    loop = _Loop(cfg, out, system, model, method, evaluator, data, method_gen, logger, clock,
+                 paths)
     try:
         with stop_on_signals():
             loop.iterate(start=done + 1, fresh=ckpt is None)
@@ -154,6 +161,7 @@ class _Loop(NamedTuple):
     method_gen: torch.Generator
     logger: RunLogger
     clock: _Clock
+    paths: Paths
 
     @property
     def done(self) -> int:
@@ -162,6 +170,31 @@ class _Loop(NamedTuple):
     def _fit(self) -> dict[str, Any]:
         s, d = self.system, self.data
         return fit_record(self.model.fit(s.features(d.x), d.u, s.features(d.x_next)), s)
+
+    def _diagnose(self, i: int, proposal: Proposal, predicted: Tensor,
+                  states: Tensor) -> dict[str, Any]:
+        """Where the plan said the system would go and where it went: the records'
+        ``segment_*`` and ``target_*`` keys, and iteration ``i``'s row of ``paths.npz``."""
+        system, model = self.system, self.model
+        info: dict[str, Any] = {}
+        if proposal.segment_start is not None:
+            info.update(segment_info(system, model, proposal.segment_start, predicted, states))
+        if proposal.target is not None:
+            info.update(target_info(system, model, proposal.target, states))
+        nan = torch.full((1, len(system.box_names)), float("nan"), dtype=DTYPE)
+        planned = (nan if proposal.planned is None
+                   else system.box_of_features(proposal.planned.detach()))
+        paths = self.paths
+        paths.iteration.append(i)
+        paths.segment_start.append(-1 if proposal.segment_start is None
+                                   else proposal.segment_start)
+        paths.executed.append(system.to_box(states).numpy())
+        paths.predicted.append(system.box_of_features(predicted).numpy())
+        paths.planned.append(planned.numpy())
+        paths.target.append((nan[0] if proposal.target is None
+                             else system.to_box(proposal.target.detach())).numpy())
+        paths.save(self.out / PATHS)
+        return info
 
     def iterate(self, start: int, fresh: bool) -> None:
         """Iterations ``start..n_iter``: propose, execute, append, refit, evaluate, save."""
@@ -188,11 +221,10 @@ class _Loop(NamedTuple):
             actions = system.clip(proposal.actions)
             with phase_timer(times, "execute"):
                 states = system.rollout(actions)
-            plan["entropy_planned"] = planned_entropy_sum(model, f0, actions)
+            predicted, plan["entropy_planned"] = predicted_path(model, f0, actions)
             states, actions, execute = finite_prefix(states, actions)
             entropy = entropy_sum(model, system.features(states), actions)  # eq. 26
-            if proposal.target is not None:
-                plan.update(target_info(system, model, proposal.target, states))
+            plan.update(self._diagnose(i, proposal, predicted, states))
             data.append(states, actions, i)
             data.save(self.out / DATA)  # collected data survive a failure below
             with phase_timer(times, "fit"):

@@ -8,6 +8,7 @@ import torch
 from torch import Tensor
 
 from glx.models.base import DynamicsModel, gaussian_entropy
+from glx.outputs import REACHED_WITHIN
 from glx.systems.base import System
 
 
@@ -24,17 +25,53 @@ def entropy_sum(model: DynamicsModel, f: Tensor, actions: Tensor) -> float:
 
 
 @torch.no_grad()
-def planned_entropy_sum(model: DynamicsModel, f0: Tensor, actions: Tensor) -> float:
-    """Eq. 26 along the model's own mean rollout of ``actions`` from ``f0`` (eq. 15).
+def predicted_path(model: DynamicsModel, f0: Tensor, actions: Tensor) -> tuple[Tensor, float]:
+    """The model's own mean rollout of ``actions`` from ``f0`` (eq. 15) and eq. 26 along it.
 
-    What the planner expected to collect, to set beside ``entropy_sum`` of the
-    trajectory the true system took.
+    What the planner expected: the path (to set beside the one the true system took)
+    and the entropy sum it expected to collect (beside ``entropy_sum``).
 
     Args:
         f0: start GP state, `d_f`; actions: `H x d_u`.
+
+    Returns:
+        ``(states (H+1) x d_f, entropy sum)``.
     """
-    _, var = model.mean_rollout(f0[None], actions[None])
-    return float(gaussian_entropy(var).sum(-1)[0])
+    states, var = model.mean_rollout(f0[None], actions[None])
+    return states[0], float(gaussian_entropy(var).sum(-1)[0])
+
+
+def _distance(system: System, model: DynamicsModel, a: Tensor, b: Tensor) -> Tensor:
+    """Distance between GP states in box half-widths (dimensions the model ignores left out)."""
+    return ((a - b) / system.normalising_scale(model.ignored_inputs)).norm(dim=-1)
+
+
+def _box(system: System, f: Tensor) -> dict[str, float]:
+    return {n: float(v) for n, v in zip(system.box_names, system.box_of_features(f),
+                                        strict=True)}
+
+
+def segment_info(system: System, model: DynamicsModel, start: int, predicted: Tensor,
+                 states: Tensor) -> dict[str, Any]:
+    """Where the model said the informative segment would begin, and where it began.
+
+    Args:
+        start: the step the segment begins at (after the steering, ``M``).
+        predicted: the model's mean rollout of the executed actions, `(H+1) x d_f`.
+        states: the executed trajectory (true system), `(H'+1) x d_x`.
+
+    Returns:
+        ``segment_start``, ``segment_start_predicted`` and ``segment_start_true`` (box
+        coordinates) and ``segment_start_error`` (their distance in box half-widths);
+        only ``segment_start`` when the rollout stopped before it.
+    """
+    out: dict[str, Any] = {"segment_start": int(start)}
+    if start < len(states):
+        true = system.features(states[start])
+        out.update(segment_start_predicted=_box(system, predicted[start]),
+                   segment_start_true=_box(system, true),
+                   segment_start_error=float(_distance(system, model, predicted[start], true)))
+    return out
 
 
 def target_info(system: System, model: DynamicsModel, target: Tensor,
@@ -43,7 +80,8 @@ def target_info(system: System, model: DynamicsModel, target: Tensor,
 
     The distance is Euclidean in GP-state coordinates divided by
     ``system.normalising_scale`` (half the range over the evaluation box);
-    dimensions the model ignores do not count.
+    dimensions the model ignores do not count. ``target_reached``: the trajectory
+    came within ``glx.outputs.REACHED_WITHIN`` (0.25) half-widths.
 
     Args:
         target: system-coordinate state, `d_x`; states: the executed trajectory,
@@ -53,14 +91,14 @@ def target_info(system: System, model: DynamicsModel, target: Tensor,
     width = system.box_high - system.box_low
     on_boundary = ((q - system.box_low).abs() < 1e-6 * width) | (
         (system.box_high - q).abs() < 1e-6 * width)
-    scale = system.normalising_scale(model.ignored_inputs)
-    dist = ((system.features(states) - system.features(target)) / scale).norm(dim=-1)
+    dist = _distance(system, model, system.features(states), system.features(target))
     return {"target": {n: float(v) for n, v in zip(system.box_names, q, strict=True)},
             "target_on_boundary": bool(on_boundary.any()),
             "target_boundary_dims": [n for n, b in zip(system.box_names, on_boundary,
                                                        strict=True) if b],
             "target_closest_distance": float(dist.min()),
-            "target_closest_step": int(dist.argmin())}
+            "target_closest_step": int(dist.argmin()),
+            "target_reached": bool(dist.min() <= REACHED_WITHIN)}
 
 
 def fit_record(report: dict[str, Any] | None, system: System) -> dict[str, Any]:

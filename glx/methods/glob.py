@@ -35,4 +35,6 @@ class Glob(GlobalLocalMethod):
                                                      f0=states[0, -1])
         return Proposal(actions=torch.cat([head, local]), target=x_star,
                         info={**point.summary("point"), **reach.summary("steer"),
-                              **traj.summary("trajectory"), "entropy_target": -point.fval})
+                              **traj.summary("trajectory"), "entropy_target": -point.fval},
+                        segment_start=self.M,
+                        planned=self.rollout_of(model, states[0, -1], local))

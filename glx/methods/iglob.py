@@ -29,4 +29,5 @@ class IGlob(GlobalLocalMethod):
         steer, reach = self.steer(model, system, x_bar, self.M, generator)
         return Proposal(actions=torch.cat([steer, local]), target=x_bar,
                         info={**traj.summary("trajectory"), **reach.summary("steer"),
-                              "entropy_local": -traj.fval})
+                              "entropy_local": -traj.fval}, segment_start=self.M,
+                        planned=self.rollout_of(model, system.features(x_bar), local))

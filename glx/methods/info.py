@@ -36,4 +36,5 @@ class Info(PlannedMethod):
         f0 = system.features(system.x0)
         _, actions, res = self.informative_trajectory(model, system, self.T, generator, f0=f0,
                                                       score=self.score)
-        return Proposal(actions=actions, info=res.summary("trajectory"))
+        return Proposal(actions=actions, info=res.summary("trajectory"), segment_start=0,
+                        planned=self.rollout_of(model, f0, actions))

@@ -65,6 +65,13 @@ class PlannedMethod(Method):
         return (self._diag(self.Q, scale, "Q"), self._diag(self.R, uscale, "R"),
                 self._diag(self.Q_T, scale, "Q_T"))
 
+    @staticmethod
+    def rollout_of(model: DynamicsModel, f_start: Tensor, actions: Tensor) -> Tensor:
+        """The GP states a plan assumes: the mean rollout of ``actions`` (`T x d_u`) from
+        ``f_start`` (`d_f`), `(T+1) x d_f` (for ``Proposal.planned``)."""
+        with torch.no_grad():
+            return model.mean_rollout(f_start[None], actions[None], variance=False)[0][0]
+
     def _action_box(self, system: System, n: int) -> tuple[Tensor, Tensor]:
         return system.u_min.repeat(n), system.u_max.repeat(n)
 

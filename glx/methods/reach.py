@@ -48,7 +48,5 @@ class Reach(PlannedMethod):
         f0 = system.features(system.x0)
         _, actions, res = self.informative_trajectory(model, system, self.rollout_length,
                                                       generator, f0=f0, score=self.score)
-        with torch.no_grad():
-            states, _ = model.mean_rollout(f0[None], actions[None], variance=False)
-        return Proposal(actions=actions, info=res.summary("trajectory"),
-                        segment_start=self.M, planned=states[0, self.M:])
+        return Proposal(actions=actions, info=res.summary("trajectory"), segment_start=self.M,
+                        planned=self.rollout_of(model, f0, actions)[self.M:])

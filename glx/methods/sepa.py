@@ -34,4 +34,5 @@ class Sepa(PlannedMethod):
         steer, reach = self.steer(model, system, x_star, self.M, generator)
         return Proposal(actions=torch.cat([steer, u_star[None]]), target=x_star,
                         info={**point.summary("point"), **reach.summary("steer"),
-                              "entropy_target": -point.fval})
+                              "entropy_target": -point.fval},
+                        segment_start=self.M, planned=system.features(x_star)[None])

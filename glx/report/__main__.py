@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from glx.report import __doc__ as DOC
-from glx.report.document import jobs_section, write_report
+from glx.report.document import PathsChoice, jobs_section, write_report
 from glx.report.figures import BANDS, FORMATS, FigureOptions
 from glx.report.sweep import load_sweep
 
@@ -28,6 +28,23 @@ def _formats(text: str) -> tuple[str, ...]:
     return formats
 
 
+def _paths(text: str) -> tuple[int | None, int | None]:
+    seed, _, iteration = text.partition(":")
+    try:
+        return (int(seed) if seed else None), (int(iteration) if iteration else None)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--paths {text!r}: expected SEED:ITERATION, e.g. "
+                                         "0:1 (either may be left empty)") from None
+
+
+def _projection(text: str) -> tuple[str, str]:
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 2 or not all(parts):
+        raise argparse.ArgumentTypeError(f"--projection {text!r}: expected two box "
+                                         "coordinates, e.g. y,theta")
+    return parts[0], parts[1]
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m glx.report",
                                      description=(DOC or "").split("\n\n")[0])
@@ -42,6 +59,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--band", choices=BANDS, default="iqr",
                         help="iqr: median and quartiles (default); std: mean ± std; "
                              "sem: mean ± standard error")
+    parser.add_argument("--paths", type=_paths, default=(None, None), metavar="SEED:ITERATION",
+                        help="the seed and iteration the trajectory figure draws (default: "
+                             "the smallest seed, iteration 1)")
+    parser.add_argument("--projection", type=_projection, default=None, metavar="A,B",
+                        help="two box coordinates for the trajectory figure (default: the "
+                             "system's, e.g. y,theta for the cart-pole)")
     parser.add_argument("--no-plots", action="store_true")
     args = parser.parse_args(argv)
     if not args.sweep_dir.is_dir():
@@ -55,7 +78,13 @@ def main(argv: list[str] | None = None) -> None:
         print("\n".join(jobs_section(sweep, None)))
         parser.error(f"no complete run under {args.sweep_dir}")
     opts = FigureOptions(formats=args.format, dpi=args.dpi, band=args.band, mark=args.mark)
-    for path in write_report(sweep, args.out or args.sweep_dir, opts, plots=not args.no_plots):
+    choice = PathsChoice(*args.paths, projection=args.projection)
+    try:
+        written = write_report(sweep, args.out or args.sweep_dir, opts,
+                               plots=not args.no_plots, paths=choice)
+    except ValueError as err:  # e.g. a projection naming no box coordinate
+        parser.error(str(err))
+    for path in written:
         print(f"wrote {path}")
     print("\n".join(jobs_section(sweep, None)))
 

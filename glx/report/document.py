@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +12,17 @@ from glx.outputs import DIMENSION_METRICS, SCALAR_METRICS
 from glx.report.figures import FigureOptions, captions, write_figures
 from glx.report.sweep import DERIVED, Group, Sweep
 from glx.report.tables import TITLES, final_table, scalar_table, time_table, write_csvs
+from glx.report.trajectories import reach_rows, trajectory_figure
+
+
+@dataclass(frozen=True)
+class PathsChoice:
+    """What the trajectory figure draws: a seed (default: the smallest), an iteration
+    (default: 1) and two box coordinates (default: the system's projection)."""
+
+    seed: int | None = None
+    iteration: int | None = None
+    projection: tuple[str, str] | None = None
 
 
 def jobs_section(sweep: Sweep, system: str | None) -> list[str]:
@@ -35,7 +47,26 @@ def _derived(groups: list[Group]) -> list[str]:
     return [f"- `{k}` = {', '.join(sorted(v))}" for k, v in sorted(values.items())]
 
 
-def system_report(sweep: Sweep, system: str, opts: FigureOptions) -> str:
+def _paths_section(groups: list[Group], fmt: str, figure: bool) -> list[str]:
+    rows = reach_rows(groups)
+    if not rows and not figure:
+        return []
+    lines = ["## Where the methods went", ""]
+    if rows:
+        lines += ["Targets (x* of eqs. 10 and 12, x̄0 of eq. 17) and informative segments, "
+                  "over all iterations and seeds: how close the executed rollout came to the "
+                  "target, and how far the model's predicted state at the segment's start was "
+                  "from the true one (distances in box half-widths).", "", *rows, ""]
+    if figure:
+        lines += ["Planned against executed paths of one seed and iteration (solid: the true "
+                  "system; dashed: the planning model's mean rollout of the same actions; "
+                  "dotted: the method's own planned segment; ×: the target).", "",
+                  f"![trajectories](trajectories.{fmt})", ""]
+    return lines
+
+
+def system_report(sweep: Sweep, system: str, opts: FigureOptions,
+                  trajectories: bool = False) -> str:
     """``report.md`` of one system."""
     groups, dims, names = sweep.groups[system], sweep.dims(system), sweep.labels(system)
     fmt = opts.formats[0]
@@ -55,6 +86,7 @@ def system_report(sweep: Sweep, system: str, opts: FigureOptions) -> str:
     for family in DIMENSION_METRICS:
         lines += [f"## {TITLES[family][0]}", "", *final_table(groups, family, dims, names), "",
                   f"![{family}]({family}.{fmt})", ""]
+    lines += _paths_section(groups, fmt, trajectories)
     lines += [f"## {TITLES['exploration_ratio'][0]} and {TITLES['entropy_sum'][0].lower()}", "",
               *scalar_table(groups), "", *(f"![{t}]({t}.{fmt})\n" for t in SCALAR_METRICS),
               "## Time per run (the paper's Table 2)", "",
@@ -83,19 +115,30 @@ def _summary(sweep: Sweep, system: str) -> dict[str, Any]:
 
 
 def write_report(sweep: Sweep, out: str | Path, opts: FigureOptions | None = None,
-                 plots: bool = True) -> list[Path]:
-    """Write every system's report, CSVs and figures, and ``summary.json``."""
-    out, opts = Path(out), opts or FigureOptions()
+                 plots: bool = True, paths: PathsChoice | None = None) -> list[Path]:
+    """Write every system's report, CSVs and figures, and ``summary.json``.
+
+    Args:
+        paths: which seed, iteration and projection the trajectory figure draws
+            (default: the smallest seed, iteration 1, the system's projection).
+    """
+    out, opts, paths = Path(out), opts or FigureOptions(), paths or PathsChoice()
     written: list[Path] = []
     summary: dict[str, Any] = {}
     for system, groups in sweep.groups.items():
         where = system_dir(sweep, out, system)
         where.mkdir(parents=True, exist_ok=True)
-        (where / "report.md").write_text(system_report(sweep, system, opts))
-        written += [where / "report.md", *write_csvs(groups, sweep.dims(system), where)]
+        drawn: list[Path] = []
         if plots:
-            written += write_figures(groups, sweep.dims(system), sweep.units(system),
-                                     sweep.labels(system), where, opts)
+            drawn = write_figures(groups, sweep.dims(system), sweep.units(system),
+                                  sweep.labels(system), where, opts)
+            desc = sweep.description(system)
+            if desc is not None and desc.box_names:
+                drawn += trajectory_figure(groups, desc, where, opts, paths.seed,
+                                           paths.iteration, paths.projection)
+        has_paths = any(p.stem == "trajectories" for p in drawn)
+        (where / "report.md").write_text(system_report(sweep, system, opts, has_paths))
+        written += [where / "report.md", *write_csvs(groups, sweep.dims(system), where), *drawn]
         summary[system] = _summary(sweep, system)
     summary["jobs"] = {status: [{"run": str(r.path.relative_to(sweep.root)),
                                  "system": r.system, "message": r.message}

@@ -19,6 +19,14 @@ def _vector(key: str, values: Any) -> Tensor:
     return torch.as_tensor(finite_vector(key, values))
 
 
+def pretty_name(name: str) -> str:
+    """A coordinate's name for a figure: ``cos_q`` -> ``cos q``, ``q_dot`` -> ``q velocity``."""
+    for prefix in ("cos_", "sin_"):
+        if name.startswith(prefix):
+            return f"{prefix[:-1]} {name[len(prefix):]}"
+    return f"{name[:-4]} velocity" if name.endswith("_dot") else name
+
+
 def wrap_angle(theta: Tensor) -> Tensor:
     """Wrap angles to ``[-pi, pi)``."""
     return torch.remainder(theta + math.pi, 2 * math.pi) - math.pi
@@ -142,8 +150,30 @@ class System(ABC):
 
     @property
     def feature_labels(self) -> tuple[str, ...]:
-        """The GP-state dimensions' names for figures and tables (default: their names)."""
-        return self.feature_names
+        """The GP-state dimensions' names for figures and tables.
+
+        Default: from ``feature_names``, ``cos_q`` as ``cos q``, ``sin_q`` as ``sin q``
+        and ``q_dot`` as ``q velocity`` (MJCF joint names); a system with
+        conventional symbols overrides it (cart-pole: ``ẏ``, ``θ̇``).
+        """
+        return tuple(pretty_name(n) for n in self.feature_names)
+
+    #: two box coordinates (``box_names``) that a trajectory figure draws by default
+    projection: tuple[str, str] | None = None
+
+    def default_projection(self) -> tuple[str, str]:
+        """``projection``, else the first two box coordinates."""
+        names = self.box_names
+        return self.projection or (names[0], names[min(1, len(names) - 1)])
+
+    def box_of_features(self, f: Tensor) -> Tensor:
+        """Box coordinates of GP states (`... x d_f` -> `... x d_box`): for drawing and
+        measuring predicted states, which are GP states. Default: where the GP state is
+        the state (MuJoCo systems), ``to_box(f)``; a system whose GP state differs
+        overrides it."""
+        if self.feature_names != self.state_names:
+            raise NotImplementedError(f"{type(self).__name__} must give box_of_features")
+        return self.to_box(f)
 
     # -------------------------------------------------------------- contract
     def step(self, x: Tensor, u: Tensor) -> Tensor:

@@ -35,6 +35,8 @@ class CartPole(System):
     feature_names = ("y", "ydot", "sin_theta", "cos_theta", "thetadot")
     feature_units = ("m", "m/s", "", "", "rad/s")
     box_names = ("y", "ydot", "theta", "thetadot")
+    feature_labels = ("y", "ẏ", "sin θ", "cos θ", "θ̇")
+    projection = ("y", "theta")
 
     def __init__(
         self,
@@ -106,6 +108,10 @@ class CartPole(System):
 
     def to_box(self, x: Tensor) -> Tensor:
         return torch.cat([x[..., :2], wrap_angle(x[..., 2:3]), x[..., 3:]], dim=-1)
+
+    def box_of_features(self, f: Tensor) -> Tensor:
+        return torch.stack([f[..., 0], f[..., 1], torch.atan2(f[..., 2], f[..., 3]), f[..., 4]],
+                           dim=-1)
 
     def from_box(self, q: Tensor) -> Tensor:
         return q
