@@ -59,6 +59,8 @@ class Evaluator:
         traj = torch.arange(n_trajectories)[:, None].expand_as(starts).reshape(-1)
         starts = starts.reshape(-1)
         steps = starts[:, None] + torch.arange(k)
+        #: each long-term start as ``(trajectory, step)``, `S x 2` (for inspection)
+        self.longterm_starts = torch.stack([traj, starts], dim=-1)
         self.longterm_f0 = system.features(states[traj, starts])
         self.longterm_u = actions[traj[:, None], steps]  # S x K x d_u
         self.longterm_true = system.features(states[traj, starts + k])
@@ -67,6 +69,7 @@ class Evaluator:
         ok_long = torch.isfinite(window).all(-1).all(-1)
         self.longterm_f0, self.longterm_u = self.longterm_f0[ok_long], self.longterm_u[ok_long]
         self.longterm_true = self.longterm_true[ok_long]
+        self.longterm_starts = self.longterm_starts[ok_long]
         self.dropped = {"onestep": int((~ok).sum()), "longterm": int((~ok_long).sum())}
         if any(self.dropped.values()):
             log.warning("evaluation: %d of %d one-step samples and %d of %d long-term starts "

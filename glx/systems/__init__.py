@@ -1,4 +1,4 @@
-"""True dynamics: the ``System`` base, the cart-pole and MuJoCo (MJCF) systems.
+"""True dynamics: the ``System`` base, the cart-pole, MuJoCo (MJCF) systems and a toy.
 
 The public names load on first use (PEP 562): ``glx.systems.dmc.supported_tasks``
 (``system.task=list``) then imports neither torch nor the systems, about a second
@@ -17,12 +17,14 @@ if TYPE_CHECKING:
     from glx.systems.mjcf import DmcSystem, MjcfSystem
     from glx.systems.physics import MujocoSim
     from glx.systems.reacher import Reacher2
+    from glx.systems.toy import DoubleIntegrator
 
 _HOMES = {"System": "base", "CartPole": "cartpole", "JointStateSystem": "joints",
           "JointTask": "joints", "MujocoSystem": "joints", "DmcSystem": "mjcf",
-          "MjcfSystem": "mjcf", "MujocoSim": "physics", "Reacher2": "reacher"}
-__all__ = ["CartPole", "DmcSystem", "JointStateSystem", "JointTask", "MjcfSystem", "MujocoSim",
-           "MujocoSystem", "Reacher2", "System"]
+          "MjcfSystem": "mjcf", "MujocoSim": "physics", "Reacher2": "reacher",
+          "DoubleIntegrator": "toy"}
+__all__ = ["CartPole", "DmcSystem", "DoubleIntegrator", "JointStateSystem", "JointTask",
+           "MjcfSystem", "MujocoSim", "MujocoSystem", "Reacher2", "System"]
 
 
 def __getattr__(name: str) -> Any:

@@ -20,11 +20,11 @@ footer: |-
 template: |-
   ${hydra.help.header}
 
-  == Config groups (choose one option each: group=option) ==
+  == Config groups (choose one option each: group=option; horizons follows from method and system) ==
   $APP_CONFIG_GROUPS
 
   == Most used overrides ==
-    method=sepa|info|glob|iglob|random     exploration method (default iglob)
+    method=sepa|info|glob|iglob|reach|mi|random  exploration method (default iglob)
     system=cartpole|reacher2|reacher3|mjcf|dmc  true system (default cartpole)
     system.xml_path=/path/to/model.xml     with system=mjcf: your MuJoCo model
     system.task=cartpole/swingup           with system=dmc: a dm_control suite task (list: all)
