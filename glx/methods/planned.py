@@ -96,7 +96,7 @@ class PlannedMethod(Method):
 
     def informative_trajectory(self, model: DynamicsModel, system: System, T: int,
                                gen: torch.Generator, f0: Tensor | None = None,
-                               score: Score = trajectory_entropy
+                               score: Score | None = None
                                ) -> tuple[Tensor | None, Tensor, PlanResult]:
         """Maximise the entropy sum along a T-step mean rollout (eqs. 11, 16, 17).
 
@@ -104,12 +104,13 @@ class PlannedMethod(Method):
             f0: fixed start GP state (eqs. 11, 16); ``None`` makes the start state
                 a decision variable bounded by the evaluation box (eq. 17).
             score: what is maximised, ``score(model, start states b x d_f, actions
-                b x T x d_u) -> b``; default the entropy sum (the paper's).
+                b x T x d_u) -> b``; default (``None``) the entropy sum, the paper's.
 
         Returns:
             ``(x̄0, actions T x d_u, result)``; ``x̄0`` (system coordinates) is
             ``None`` when ``f0`` was given.
         """
+        score = score if score is not None else trajectory_entropy
         nb = 0 if f0 is not None else len(system.box_names)
         alo, ahi = self._action_box(system, T)
         lower, upper = alo, ahi
