@@ -66,13 +66,13 @@ def fingerprint(run_dir: Path) -> dict[str, Any]:
     return {"records": records, "data": data}
 
 
-def run_cases(python: str, out: Path, names: list[str]) -> dict[str, Any]:
+def run_cases(python: str, out: Path, names: list[str], extra: list[str]) -> dict[str, Any]:
     env = {**os.environ, "MUJOCO_GL": "disable"}
     result = {}
     for name in names:
         run_dir = out / name
         if not is_complete(run_dir):
-            cmd = [python, "-m", "glx", *CASES[name], "seed=0", "progress=false",
+            cmd = [python, "-m", "glx", *CASES[name], *extra, "seed=0", "progress=false",
                    f"hydra.run.dir={run_dir}"]
             proc = subprocess.run(cmd, cwd=out, env=env, capture_output=True, text=True)
             if proc.returncode != 0:
@@ -109,6 +109,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, help="run dirs (reused where complete)")
     parser.add_argument("--write", type=Path, help="write the fingerprints here (JSON)")
     parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
+    parser.add_argument("--extra", nargs="*", default=[],
+                        help="overrides added to every case (e.g. an earlier default)")
     parser.add_argument("--compare", nargs=2, type=Path, metavar=("BEFORE", "AFTER"))
     parser.add_argument("--allow-added", action="store_true",
                         help="with --compare: record keys only AFTER has are no difference")
@@ -123,7 +125,7 @@ def main() -> None:
     if args.out is None or args.write is None:
         parser.error("--out and --write are needed to run the cases")
     args.out.mkdir(parents=True, exist_ok=True)
-    result = run_cases(args.python, args.out.resolve(), args.cases)
+    result = run_cases(args.python, args.out.resolve(), args.cases, args.extra)
     args.write.write_text(json.dumps(result, indent=1))
 
 

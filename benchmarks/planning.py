@@ -28,15 +28,17 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from threadpoolctl import threadpool_limits
 
 import glx
 from glx.planning import LbfgsbPlanner
 from glx.planning.base import Objective, PlanResult, SumOfSquares
-from glx.run import run
+from glx.run import run, thread_limits
 
 ROOT = Path(__file__).resolve().parents[1]
 LM_STARTS = (1, 2, 4, 8)
+#: further LM variants: name -> planner options
+LM_VARIANTS = {"lm8_ftol1e-8": {"lm_restarts": 8, "lm_ftol": 1e-8},
+               "lm16": {"lm_restarts": 16}, "lm16_ftol1e-8": {"lm_restarts": 16, "lm_ftol": 1e-8}}
 ROWS: list[dict[str, Any]] = []
 
 
@@ -51,7 +53,8 @@ class ComparingPlanner(LbfgsbPlanner):
         state = generator.get_state()
         row: dict[str, Any] = {"kind": "steer", **self.context}
         for name, planner in [("lbfgsb8", LbfgsbPlanner(least_squares="lbfgsb")),
-                              *((f"lm{k}", LbfgsbPlanner(lm_restarts=k)) for k in LM_STARTS)]:
+                              *((f"lm{k}", LbfgsbPlanner(lm_restarts=k)) for k in LM_STARTS),
+                              *((n, LbfgsbPlanner(**o)) for n, o in LM_VARIANTS.items())]:
             generator.set_state(state)
             t = time.perf_counter()
             res = planner.minimize_squares(problem, lower, upper, generator, initial)
@@ -59,11 +62,17 @@ class ComparingPlanner(LbfgsbPlanner):
                          "iterations": res.iterations.tolist()}
         ROWS.append(row)
         generator.set_state(state)
-        return super().minimize_squares(problem, lower, upper, generator, initial)
+        self.steering = True  # the run's own steering solve is not an entropy problem
+        try:
+            return super().minimize_squares(problem, lower, upper, generator, initial)
+        finally:
+            self.steering = False
 
     def minimize(self, objective: Objective, lower, upper, generator,
                  initial=None) -> PlanResult:
         res = super().minimize(objective, lower, upper, generator, initial)
+        if getattr(self, "steering", False):
+            return res
         row = {"kind": "entropy", "n": lower.numel(), **self.context,
                "fvals": res.fvals.tolist(), "time": res.runtime}
         key = lower.numel()
@@ -102,18 +111,25 @@ def _med(values: list[float]) -> str:
 
 
 def steer_table(rows: list[dict[str, Any]]) -> list[str]:
-    names = ["lbfgsb8", *(f"lm{k}" for k in LM_STARTS)]
+    names = ["lbfgsb8", *(f"lm{k}" for k in LM_STARTS), *LM_VARIANTS]
     out = ["| system | problems | solver | median s | median cost / L-BFGS-B's | worse than "
            "L-BFGS-B by > 1e-6 (share) | best cost / L-BFGS-B's (worst problem) |",
            "|---|---|---|---|---|---|---|"]
     for system in sorted({r["system"] for r in rows}):
         sel = [r for r in rows if r["system"] == system]
-        for name in names:
+        for name in [n for n in names if all(n in r for r in sel)]:
             ratio = [r[name]["cost"] / r["lbfgsb8"]["cost"] for r in sel]
             worse = sum(x > 1 + 1e-6 for x in ratio) / len(ratio)
             out.append(f"| {system} | {len(sel)} | {name} | {_med([r[name]['time'] for r in sel])} "
                        f"| {_med(ratio)} | {worse:.2f} | {max(ratio):.6g} |")
     return out
+
+
+def entropy_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The entropy problems' rows (runs of an earlier version of this benchmark also
+    recorded each run's own L-BFGS-B steering solve, right after its steering row)."""
+    return [r for i, r in enumerate(rows) if r["kind"] == "entropy"
+            and not (i and rows[i - 1]["kind"] == "steer")]
 
 
 def restart_table(rows: list[dict[str, Any]]) -> list[str]:
@@ -143,11 +159,10 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=ROOT / "outputs/benchmarks/planning")
     parser.add_argument("--results", type=Path, default=ROOT / "benchmarks/results/planning.md")
     args = parser.parse_args()
-    torch.set_num_threads(1)
-    with threadpool_limits(1):
+    with thread_limits(1):
         run_cells(args.systems, args.methods, args.seeds, args.out)
     steer = [r for r in ROWS if r["kind"] == "steer"]
-    entropy = [r for r in ROWS if r["kind"] == "entropy"]
+    entropy = entropy_rows(ROWS)
     lines = ["# Planner settings that pay", "",
              f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/planning.py "
              f"--systems {' '.join(args.systems)} --methods {' '.join(args.methods)} --seeds "

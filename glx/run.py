@@ -5,6 +5,8 @@ from __future__ import annotations
 import copy
 import logging
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -55,16 +57,30 @@ def run(cfg: DictConfig, output_dir: str | Path | None = None) -> list[Record]:
     ``cfg`` itself is left as it was: the run works on a copy.
 
     ``torch_threads`` caps torch's intra-op threads and, for the run, the BLAS
-    library's threads (``threadpoolctl``): scipy's L-BFGS-B (the planner's and the
+    libraries' threads (``thread_limits``): scipy's L-BFGS-B (the planner's and the
     fit's) makes thousands of tiny BLAS calls, and an idle-spinning OpenBLAS thread
     pool made each call ~100x slower (a 40-variable L-BFGS-B step: 6.7 ms with the
     default threads, 0.05 ms with one; the same numbers either way).
     """
-    threads = cfg.get("torch_threads")
+    with thread_limits(cfg.get("torch_threads")):
+        return _run(copy.deepcopy(cfg), output_dir)
+
+
+@contextmanager
+def thread_limits(threads: int | None) -> Iterator[None]:
+    """Cap torch's intra-op threads and the BLAS libraries' threads (``None``: leave them).
+
+    threadpoolctl caps only the libraries loaded so far, so scipy's own BLAS is loaded
+    first (``scipy.optimize``, which the fit and the planner import on first use):
+    with it left at its default threads, the same cart-pole Sepa run took 21.9 s in
+    loop instead of 6.2 s (fit 11.4 s instead of 1.6 s).
+    """
+    import scipy.optimize  # noqa: F401
+
     if threads:
         torch.set_num_threads(int(threads))
     with threadpool_limits(limits=int(threads) if threads else None, user_api="blas"):
-        return _run(copy.deepcopy(cfg), output_dir)
+        yield
 
 
 def _run(cfg: DictConfig, output_dir: str | Path | None) -> list[Record]:

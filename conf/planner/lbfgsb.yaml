@@ -5,6 +5,7 @@ maxiter: 200
 ftol: 1.0e-9
 gtol: 1.0e-6
 maxcor: 10
-least_squares: lbfgsb   # steering (eqs. 14, 18): lm (bounded Levenberg-Marquardt) | lbfgsb
-lm_restarts: 4      # LM starts: zero actions first, then uniform random ones
+least_squares: lm   # steering (eqs. 14, 18): lm (bounded Levenberg-Marquardt) | lbfgsb
+lm_restarts: 8      # LM starts: zero actions first, then uniform random ones (as L-BFGS-B's)
 lm_maxiter: 100     # LM iterations per start
+lm_ftol: 1.0e-10     # an LM start stops when a step gains less than this share

@@ -57,6 +57,9 @@ class ExactGPModel(DynamicsModel):
         fit_maxiter: L-BFGS-B iterations of the hyperparameter fit.
         fitter: ``"batched"`` (glx's per-output fit) or ``"botorch"``.
         fit_starts: starts per output of the batched fit (see ``fit``).
+        fit_warm_above: past this many training points a refit starts from the
+            previous fit's values alone (``None``: never); the O(N^3) evaluations
+            of the other starts then cost more than they have been seen to gain.
     """
 
     def __init__(
@@ -74,6 +77,7 @@ class ExactGPModel(DynamicsModel):
         fit_maxiter: int = 500,
         fitter: str = "batched",
         fit_starts: int = 3,
+        fit_warm_above: int | None = None,
     ) -> None:
         super().__init__(input_low=input_low, input_high=input_high, d_f=d_f,
                          invariant_dims=invariant_dims)
@@ -92,6 +96,12 @@ class ExactGPModel(DynamicsModel):
         if fitter not in FITTERS:
             raise ValueError(f"model.fitter must be one of {FITTERS}, got {fitter!r}")
         self.fitter, self.fit_starts = fitter, int(fit_starts)
+        if fit_warm_above is not None and (isinstance(fit_warm_above, bool)
+                                           or not isinstance(fit_warm_above, int)
+                                           or fit_warm_above < 0):
+            raise ValueError(f"model.fit_warm_above must be null or an integer >= 0, got "
+                             f"{fit_warm_above!r}")
+        self.fit_warm_above = fit_warm_above
         self.lengthscale_bounds = tuple(float(v) for v in lengthscale_bounds)
         self.outputscale_bounds = tuple(float(v) for v in outputscale_bounds)
         self.noise_bounds = tuple(float(v) for v in noise_bounds)
@@ -205,7 +215,12 @@ class ExactGPModel(DynamicsModel):
                      previous: Hyper | None) -> tuple[Hyper, FitOutcome]:
         m, d = ys.shape[0], z.shape[-1]
         pack = lambda h: torch.cat([h[0], h[1][:, None], h[2][:, None]], -1)  # noqa: E731
-        starts = [pack(initial)] + ([pack(previous)] if previous is not None else [])
+        warm_only = (previous is not None and self.fit_warm_above is not None
+                     and len(z) > self.fit_warm_above)
+        if warm_only:  # past this size a fresh start has not paid (benchmarks/fit_starts.py)
+            starts = [pack(previous)]
+        else:
+            starts = [pack(initial)] + ([pack(previous)] if previous is not None else [])
         bounds = torch.tensor([self.lengthscale_bounds] * d + [self.outputscale_bounds,
                                                               self.noise_bounds], dtype=DTYPE)
         # random starts, log-uniform in the inner part of the bounds (wide enough for
@@ -217,15 +232,16 @@ class ExactGPModel(DynamicsModel):
         inner = torch.tensor([[0.1, 30.0]] * d + [[0.1, 300.0], [1e-6, 1e-2]], dtype=DTYPE)
         lo = torch.maximum(inner[:, 0], bounds[:, 0]).log()
         hi = torch.minimum(inner[:, 1], bounds[:, 1]).log()
-        while len(starts) < self.fit_starts:
+        while len(starts) < self.fit_starts and not warm_only:
             starts.append((lo + (hi - lo) * torch.rand(m, d + 2, generator=gen,
                                                       dtype=DTYPE)).exp())
         res = maximise_mll(z, ys, torch.stack(starts, dim=1), bounds, maxiter=self.fit_maxiter)
         if not bool(torch.isfinite(res.mll).all()):
             raise RuntimeError("no start gave a positive-definite kernel matrix for outputs "
                                f"{(~torch.isfinite(res.mll)).nonzero().flatten().tolist()}")
+        best = [1] * m if warm_only else res.best_start  # 1: the previous fit's values
         outcome = FitOutcome(FitStatus.overall(res.status), "; ".join(sorted(set(res.messages))),
-                             max(res.iterations), {"best_start": res.best_start})
+                             max(res.iterations), {"best_start": best})
         return (res.lengthscale, res.outputscale, res.noise), outcome
 
     def _set_hyperparameters(self, lengthscale: Tensor, outputscale: Tensor,
@@ -301,7 +317,7 @@ class ExactGPModel(DynamicsModel):
                        "outputscale_bounds": list(self.outputscale_bounds),
                        "noise_bounds": list(self.noise_bounds),
                        "fit_maxiter": self.fit_maxiter, "fitter": self.fitter,
-                       "fit_starts": self.fit_starts},
+                       "fit_starts": self.fit_starts, "fit_warm_above": self.fit_warm_above},
             "data": {"f": f, "u": u, "f_next": f_next},
             "hyperparameters": {"lengthscale": self.lengthscale,
                                 "outputscale": self.outputscale, "noise": self.noise,

@@ -39,11 +39,13 @@ class LbfgsbPlanner(Planner):
         least_squares: ``lm`` or ``lbfgsb``: the solver of sum-of-squares problems.
         lm_restarts, lm_maxiter: starts (the given initial points first, then
             uniform random ones) and iterations per start of the LM solver.
+        lm_ftol: an LM start stops when a step lowers the sum of squares by less than
+            this share of it.
     """
 
     def __init__(self, *, restarts: int = 8, maxiter: int = 200, ftol: float = 1e-9,
                  gtol: float = 1e-6, maxcor: int = 10, least_squares: str = "lm",
-                 lm_restarts: int = 4, lm_maxiter: int = 100) -> None:
+                 lm_restarts: int = 8, lm_maxiter: int = 100, lm_ftol: float = 1e-10) -> None:
         for name, value in (("restarts", restarts), ("maxiter", maxiter),
                             ("lm_restarts", lm_restarts), ("lm_maxiter", lm_maxiter)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -55,6 +57,7 @@ class LbfgsbPlanner(Planner):
         self.ftol, self.gtol, self.maxcor = float(ftol), float(gtol), int(maxcor)
         self.least_squares = least_squares
         self.lm_restarts, self.lm_maxiter = int(lm_restarts), int(lm_maxiter)
+        self.lm_ftol = float(lm_ftol)
 
     def minimize(self, objective: Objective, lower: Tensor, upper: Tensor,
                  generator: torch.Generator, initial: Tensor | None = None) -> PlanResult:
@@ -88,7 +91,8 @@ class LbfgsbPlanner(Planner):
         lower, upper = lower.to(DTYPE), upper.to(DTYPE)
         x0 = _starts(self.lm_restarts, lower, upper, generator, initial)
         with torch.no_grad():
-            res = solve_bounded(problem.residuals, x0, lower, upper, maxiter=self.lm_maxiter)
+            res = solve_bounded(problem.residuals, x0, lower, upper, maxiter=self.lm_maxiter,
+                                ftol=self.lm_ftol)
         if not bool(torch.isfinite(res.cost).any()):
             raise PlanningError(f"none of the {self.lm_restarts} starts reached a finite "
                                 "sum of squares")

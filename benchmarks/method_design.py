@@ -1,0 +1,136 @@
+"""Choosing the new methods' defaults on seeds of our own (never the study's 0-19).
+
+    python benchmarks/method_design.py [--systems cartpole reacher2 reacher3] [--seeds 500-505]
+
+Runs every variant of ``VARIANTS`` (the new methods with their candidate settings,
+the paper's methods and random as the baseline) on each system over ``--seeds``,
+two jobs at a time, resumable (finished runs are skipped), and writes
+``benchmarks/results/method_design.md``: per system and variant the one-step and
+long-term scores (final RMSE / random's mean final RMSE, averaged over dimensions,
+as in the study) and, for each new variant, the seeds on which it beats the best of
+the paper's four methods on each score.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from glx.outputs import RunDir, is_complete
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ("sepa", "info", "glob", "iglob")
+#: name -> overrides; horizons per system come from the method's own files
+VARIANTS = {
+    "random": ["method=random"],
+    **{m: [f"method={m}"] for m in PAPER},
+    "reach": ["method=reach"],
+    "reach_logdet": ["method=reach", "method.objective=logdet"],
+    "info_logdet": ["method=info", "method.objective=logdet"],
+    "mi": ["method=mi"],
+    "mi_reach": [],  # mi on the last T = 10 of M + T steps (reach's form): see overrides
+}
+
+
+def _mi_reach(system: str) -> list[str]:
+    """MI scored on the last T = 10 steps after M steering-free steps (reach's form)."""
+    m = 31 if system == "cartpole" else 51
+    return ["method=mi", f"method.M={m}", "method.T=10"]
+
+
+def overrides(name: str, system: str) -> list[str]:
+    return _mi_reach(system) if name == "mi_reach" else VARIANTS[name]
+
+
+def run_variant(out: Path, system: str, name: str, seeds: list[int]) -> None:
+    todo = [s for s in seeds if not is_complete(out / system / f"{name}_seed{s}")]
+    if not todo:
+        return
+    cmd = [sys.executable, "-m", "glx", "-m", f"system={system}", *overrides(name, system),
+           f"seed={','.join(map(str, todo))}", "resume=auto", "progress=false",
+           f"hydra.sweep.dir={out / system}", f"hydra.sweep.subdir={name}_seed${{seed}}",
+           "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]
+    env = {**os.environ, "MUJOCO_GL": "disable", "OMP_NUM_THREADS": "1"}
+    proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
+    print(f"{system} {name} seeds {todo}: exit {proc.returncode}", flush=True)
+
+
+def finals(out: Path, system: str, name: str, seeds: list[int], family: str
+           ) -> dict[int, dict[str, float]]:
+    """``{seed: final record's family}`` of a variant's complete runs."""
+    runs = {s: RunDir(out / system / f"{name}_seed{s}") for s in seeds}
+    return {s: getattr(r.records()[-1], family) for s, r in runs.items() if r.is_complete()}
+
+
+def variant_scores(out: Path, system: str, seeds: list[int], family: str
+                   ) -> dict[str, dict[int, float]]:
+    """``{variant: {seed: score}}``: the mean over dimensions of final RMSE / random's mean."""
+    rnd = finals(out, system, "random", seeds, family)
+    if not rnd:
+        return {}
+    dims = list(next(iter(rnd.values())))
+    base = {d: statistics.fmean(v[d] for v in rnd.values()) for d in dims}
+    return {name: {s: statistics.fmean(v[d] / base[d] for d in dims)
+                   for s, v in finals(out, system, name, seeds, family).items()}
+            for name in VARIANTS}
+
+
+def section(out: Path, system: str, seeds: list[int]) -> list[str]:
+    one = variant_scores(out, system, seeds, "onestep_rmse")
+    long = variant_scores(out, system, seeds, "longterm_rmse")
+    if not one:
+        return [f"## {system}: no complete random runs yet", ""]
+    rows = [f"## {system}", "", "| variant | seeds | one-step score | long-term score | beats "
+            "the best of the paper's four on seeds (one-step / long-term) |",
+            "|---|---|---|---|---|"]
+    for name in VARIANTS:
+        o, lt = one[name], long[name]
+        if not o:
+            continue
+        beat = "-"
+        if name not in (*PAPER, "random"):
+            common = [s for s in o if all(s in one[p] for p in PAPER)]
+            wins = [sum(sc[s] < min(table[p][s] for p in PAPER) for s in common)
+                    for sc, table in ((o, one), (lt, long))]
+            beat = f"{wins[0]} / {wins[1]} of {len(common)}"
+        rows.append(f"| {name} | {len(o)} | {_ms(o)} | {_ms(lt)} | {beat} |")
+    return [*rows, ""]
+
+
+def _ms(values: dict[int, float]) -> str:
+    v = list(values.values())
+    return f"{statistics.fmean(v):.3g} ± {statistics.stdev(v) if len(v) > 1 else 0:.2g}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--systems", nargs="+", default=["cartpole", "reacher2", "reacher3"])
+    parser.add_argument("--seeds", default="500-505")
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    parser.add_argument("--out", type=Path, default=ROOT / "outputs/benchmarks/method_design")
+    parser.add_argument("--results", type=Path,
+                        default=ROOT / "benchmarks/results/method_design.md")
+    args = parser.parse_args()
+    a, b = (int(x) for x in args.seeds.split("-"))
+    seeds = list(range(a, b + 1))
+    for system in args.systems:
+        for name in args.variants:
+            run_variant(args.out, system, name, seeds)
+    lines = ["# Choosing the new methods' defaults", "",
+             f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/method_design.py "
+             f"--seeds {args.seeds}` (seeds of our own; the study uses 0-19). Scores: final "
+             "RMSE / random's mean final RMSE, averaged over the GP-state dimensions (lower is "
+             "better); mean ± std over seeds.", ""]
+    for system in args.systems:
+        lines += section(args.out, system, seeds)
+    args.results.write_text("\n".join(lines))
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
