@@ -26,7 +26,8 @@ SHRINK = [
     "n_iter=2", f"rollout_length={ROLLOUT}",
     "evaluation.n_onestep=64", "evaluation.longterm_steps=3", "evaluation.n_trajectories=2",
     "evaluation.trajectory_length=10", "evaluation.starts_per_trajectory=3",
-    "planner.restarts=2", "planner.maxiter=15", "model.fit_maxiter=60", "progress=false",
+    "planner.restarts=2", "planner.maxiter=15", "planner.lm_restarts=2", "planner.lm_maxiter=15",
+    "model.fit_maxiter=60", "progress=false",
 ]
 
 

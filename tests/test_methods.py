@@ -41,8 +41,9 @@ def test_method_returns_the_per_iteration_actions_within_bounds(small_cfg, metho
         assert proposal.target is not None and _inside_box(system, proposal.target)
     assert all(isinstance(v, float | list) for v in proposal.info.values())
     for key, value in proposal.info.items():
-        if key.endswith("/fvals"):
-            assert len(value) == cfg.planner.restarts
+        if key.endswith("/fvals"):  # steering is a sum of squares: the LM solver's starts
+            starts = cfg.planner.lm_restarts if key == "steer/fvals" else cfg.planner.restarts
+            assert len(value) == starts
             assert min(value) == pytest.approx(proposal.info[key[:-1]])
 
 
