@@ -15,6 +15,7 @@ resume: false        # true: continue this run dir (same settings); auto: where 
 eval_initial: false  # also score the D_init model, as iteration 0
 progress: true       # tqdm bar over iterations
 torch_threads: 1     # intra-op threads; the GP matrices are small (see README, Speed)
+objective: onestep_score  # what python -m glx returns (for sweepers): a final record's value
 
 # Evaluation (paper §IV.B); each system file overrides the entries that differ.
 evaluation:
@@ -28,10 +29,10 @@ evaluation:
 
 hydra:
   run:
-    dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${hydra:runtime.choices.method}_${hydra:runtime.choices.system}_seed${seed}
+    dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${hydra:runtime.choices.method}_${glx_safe:${system_name}}_seed${seed}
   sweep:
     dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
-    subdir: ${hydra.job.num}_${hydra:runtime.choices.method}_${hydra:runtime.choices.system}_seed${seed}
+    subdir: ${hydra.job.num}_${hydra:runtime.choices.method}_${glx_safe:${system_name}}_seed${seed}
   job:
     chdir: false
   # a resumed launch keeps the .hydra/ files of the launch that started the run

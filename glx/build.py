@@ -14,6 +14,7 @@ from glx.errors import UsageError
 from glx.evaluation import Evaluator
 from glx.methods.base import Method
 from glx.models.base import DynamicsModel
+from glx.outputs import SCALAR_METRICS, SCORES
 from glx.systems.base import System
 from glx.types import DTYPE
 
@@ -55,6 +56,10 @@ def build(cfg: DictConfig) -> Components:
     for key in ("n_iter", "rollout_length"):
         if int(cfg[key]) < 1:
             raise UsageError(f"{key} must be a positive integer, got {cfg[key]}")
+    objectives = (*SCORES, *SCALAR_METRICS)
+    if cfg.get("objective", SCORES[0]) not in objectives:
+        raise UsageError(f"objective must be one of {', '.join(objectives)}, got "
+                         f"{cfg.objective!r}")
     system: System = _make(cfg, "system")
     model: DynamicsModel = _make(cfg, "model", **model_kwargs(system))
     method: Method = _make(cfg, "method")

@@ -9,6 +9,7 @@ constructor, before any work starts.
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -54,6 +55,7 @@ class GlxConfig:
     eval_initial: bool = MISSING
     progress: bool = MISSING
     torch_threads: int | None = MISSING
+    objective: str = MISSING  # the final record's value that python -m glx returns
 
 
 def flatten_config(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -101,9 +103,16 @@ def group_file(group: str, option: str) -> dict[str, Any]:
     return OmegaConf.to_container(OmegaConf.create(text), resolve=False)
 
 
+def safe_name(text: Any) -> str:
+    """``text`` usable as one path component: ``dmc:cartpole/swingup`` ->
+    ``dmc-cartpole-swingup`` (run dirs are named by ``system_name``)."""
+    return re.sub(r"[^A-Za-z0-9._+-]+", "-", str(text)).strip("-") or "run"
+
+
 def register() -> None:
     """Register the schema as ``glx_schema`` and glx's resolvers (used by ``conf/``)."""
     ConfigStore.instance().store(name="glx_schema", node=GlxConfig)
     OmegaConf.register_new_resolver("glx_hydra_subdir", hydra_subdir, replace=True)
     OmegaConf.register_new_resolver("glx_stem", lambda path: Path(str(path)).stem,
                                     replace=True)
+    OmegaConf.register_new_resolver("glx_safe", safe_name, replace=True)

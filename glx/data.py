@@ -1,12 +1,16 @@
-"""The transition buffer of a run: every ``(x_t, u_t, x_{t+1})`` with its iteration.
+"""A run's arrays: every transition (``data.npz``) and where each iteration went
+(``paths.npz``).
 
-Written by the loop after every rollout (``data.npz`` in the run dir) and read by
-anything that inspects a run (``Transitions.load``, ``glx.load_run``).
+``Transitions`` holds every ``(x_t, u_t, x_{t+1})`` with its iteration, written by the
+loop after every rollout and read back by anything that inspects a run
+(``Transitions.load``); ``Paths`` holds the executed, predicted and planned paths the
+report's trajectory figure draws.
 """
 
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -77,6 +81,51 @@ class Transitions:
         data = cls(state["x"].shape[1], state["u"].shape[1])
         data.load_state_dict(state)
         return data
+
+
+@dataclass
+class Paths:
+    """Where each iteration went, in box coordinates (``paths.npz``).
+
+    Per iteration (rows), NaN-padded to the longest rollout: ``executed`` the true
+    states, ``predicted`` the planning model's mean rollout of the executed actions
+    from x0, ``planned`` the method's own planned informative segment (iGlob's eq. 17
+    rollout from x̄0, ...), each `n x (H+1) x d_box`; ``target`` the steered-to
+    state, `n x d_box` (NaN: none); ``segment_start`` (-1: none) and ``iteration``,
+    `n`.
+    """
+
+    iteration: list[int] = field(default_factory=list)
+    segment_start: list[int] = field(default_factory=list)
+    executed: list[Any] = field(default_factory=list)
+    predicted: list[Any] = field(default_factory=list)
+    planned: list[Any] = field(default_factory=list)
+    target: list[Any] = field(default_factory=list)
+
+    FIELDS = ("iteration", "segment_start", "executed", "predicted", "planned", "target")
+
+    def keep_before(self, iteration: int) -> Paths:
+        rows = [i for i, it in enumerate(self.iteration) if it < iteration]
+        return Paths(*([getattr(self, f)[i] for i in rows] for f in self.FIELDS))
+
+    def save(self, path: Path) -> None:
+        def padded(rows: list[Any]) -> Any:
+            width = max(len(r) for r in rows)
+            out = np.full((len(rows), width, rows[0].shape[-1]), np.nan)
+            for i, r in enumerate(rows):
+                out[i, :len(r)] = r
+            return out
+
+        arrays = {"iteration": np.asarray(self.iteration),
+                  "segment_start": np.asarray(self.segment_start),
+                  "executed": padded(self.executed), "predicted": padded(self.predicted),
+                  "planned": padded(self.planned), "target": np.stack(self.target)}
+        atomic_write(path, lambda fh: np.savez(fh, **arrays))
+
+    @classmethod
+    def load(cls, path: Path) -> Paths:
+        with np.load(path) as npz:
+            return cls(*(list(npz[f]) for f in cls.FIELDS))
 
 
 def finite_prefix(states: Tensor, actions: Tensor) -> tuple[Tensor, Tensor, dict[str, Any]]:

@@ -12,7 +12,8 @@ A run dir (``outputs/runs/...``) holds
 ``tb/``            the same scalars for TensorBoard (``TENSORBOARD``)
 ``data.npz``       every transition (``glx.data.Transitions``, ``DATA``)
 ``paths.npz``      per iteration, the executed and the model-predicted paths, the
-                   method's planned segment and its target (``Paths``, ``PATHS``)
+                   method's planned segment and its target (``glx.data.Paths``,
+                   ``PATHS``)
 ``model.pt``       the last fitted model (``DynamicsModel.save``, ``MODEL``)
 ``checkpoint.pt``  what ``resume=true`` needs after an iteration (``CHECKPOINT``)
 ``.hydra/``        Hydra's files of the launch that started the run
@@ -38,6 +39,7 @@ from glx.io import atomic_write
 if TYPE_CHECKING:
     from omegaconf import DictConfig
 
+    from glx.data import Paths
     from glx.models.base import DynamicsModel
     from glx.systems.base import System
 
@@ -50,6 +52,8 @@ HYDRA_CONFIG = f"{HYDRA}/config.yaml"  # Hydra's copy of the launch's config
 DIMENSION_METRICS = ("onestep_rmse", "onestep_mape", "longterm_rmse", "longterm_mape")
 #: the record's one-number metrics (eqs. 25, 26)
 SCALAR_METRICS = ("exploration_ratio", "entropy_sum")
+#: one number per model: mean over dimensions of RMSE / the evaluation targets' spread
+SCORES = ("onestep_score", "longterm_score")
 #: the timed phases of an iteration (``Record.time``)
 PHASES = ("fit", "plan", "execute", "evaluate")
 #: ``plan.target_reached``: the executed rollout came this close to the target, in box
@@ -73,6 +77,9 @@ class Record:
         onestep_rmse, onestep_mape, longterm_rmse, longterm_mape: ``{dimension:
             value}`` (eqs. 20, 21, 23, 24).
         exploration_ratio: eq. 25 over every state visited so far.
+        onestep_score, longterm_score: the mean over dimensions of the RMSE divided by
+            the standard deviation of the evaluation's true values (``Evaluator.score``;
+            lower is better; ``python -m glx`` returns the final one for sweepers).
         entropy_sum: eq. 26 along the rollout just explored, under the model that
             planned it.
         plan: the method's planning record (``Method`` and ``Proposal.info``).
@@ -90,6 +97,8 @@ class Record:
     longterm_rmse: dict[str, float]
     longterm_mape: dict[str, float]
     exploration_ratio: float
+    onestep_score: float | None = None
+    longterm_score: float | None = None
     entropy_sum: float | None = None
     plan: dict[str, Any] | None = None
     execute: dict[str, Any] | None = None
@@ -260,61 +269,22 @@ class RunDir:
 
     def paths(self) -> Paths | None:
         """``paths.npz`` (``None`` for a run that wrote none)."""
+        from glx.data import Paths
+
         return Paths.load(self / PATHS) if (self / PATHS).is_file() else None
 
-    def remove_if_unused(self) -> None:
-        """Remove the dir if it holds nothing but Hydra's files (a refused launch's)."""
-        if self.path.is_dir() and not self.has_run():
-            shutil.rmtree(self.path)
-
-
-@dataclass
-class Paths:
-    """Where each iteration went, in box coordinates (``paths.npz``).
-
-    Per iteration (rows), NaN-padded to the longest rollout: ``executed`` the true
-    states, ``predicted`` the planning model's mean rollout of the executed actions
-    from x0, ``planned`` the method's own planned informative segment (iGlob's eq. 17
-    rollout from x̄0, ...), each `n x (H+1) x d_box`; ``target`` the steered-to
-    state, `n x d_box` (NaN: none); ``segment_start`` (-1: none) and ``iteration``,
-    `n`.
-    """
-
-    iteration: list[int] = field(default_factory=list)
-    segment_start: list[int] = field(default_factory=list)
-    executed: list[Any] = field(default_factory=list)
-    predicted: list[Any] = field(default_factory=list)
-    planned: list[Any] = field(default_factory=list)
-    target: list[Any] = field(default_factory=list)
-
-    FIELDS = ("iteration", "segment_start", "executed", "predicted", "planned", "target")
-
-    def keep_before(self, iteration: int) -> Paths:
-        rows = [i for i, it in enumerate(self.iteration) if it < iteration]
-        return Paths(*([getattr(self, f)[i] for i in rows] for f in self.FIELDS))
-
-    def save(self, path: Path) -> None:
-        import numpy as np
-
-        def padded(rows: list[Any]) -> Any:
-            width = max(len(r) for r in rows)
-            out = np.full((len(rows), width, rows[0].shape[-1]), np.nan)
-            for i, r in enumerate(rows):
-                out[i, :len(r)] = r
-            return out
-
-        arrays = {"iteration": np.asarray(self.iteration),
-                  "segment_start": np.asarray(self.segment_start),
-                  "executed": padded(self.executed), "predicted": padded(self.predicted),
-                  "planned": padded(self.planned), "target": np.stack(self.target)}
-        atomic_write(path, lambda fh: np.savez(fh, **arrays))
-
-    @classmethod
-    def load(cls, path: Path) -> Paths:
-        import numpy as np
-
-        with np.load(path) as npz:
-            return cls(*(list(npz[f]) for f in cls.FIELDS))
+    def remove_if_unused(self, up_to: Path | None = None) -> None:
+        """Remove the dir if it holds nothing but Hydra's files (a refused launch's), and
+        then each parent left empty, up to (not including) ``up_to``."""
+        if not (self.path.is_dir() and not self.has_run()):
+            return
+        shutil.rmtree(self.path)
+        if up_to is None:
+            return
+        top, parent = Path(up_to).resolve(), self.path.resolve().parent
+        while parent != top and top in parent.parents and not any(parent.iterdir()):
+            parent.rmdir()
+            parent = parent.parent
 
 
 def is_complete(run_dir: str | Path) -> bool:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import logging
+import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -18,7 +19,7 @@ from torch import Tensor
 from tqdm import tqdm
 
 from glx.build import build
-from glx.data import Transitions, finite_prefix
+from glx.data import Paths, Transitions, finite_prefix
 from glx.errors import RunInterrupted
 from glx.evaluation import Evaluator, entropy_sum, predicted_path, segment_info, target_info
 from glx.evaluation.diagnostics import fit_record
@@ -30,7 +31,6 @@ from glx.outputs import (
     MODEL,
     PATHS,
     PHASES,
-    Paths,
     Record,
     RunDescription,
     RunDir,
@@ -38,7 +38,7 @@ from glx.outputs import (
     load_checkpoint,
     save_checkpoint,
 )
-from glx.resume import check_resume, resume_mode
+from glx.resuming import check_resume, resume_mode
 from glx.runlog import RunLogger, config_hparams, peak_rss_mb, phase_timer
 from glx.signals import Stop, stop_on_signals
 from glx.systems.base import System
@@ -105,7 +105,8 @@ def _run(cfg: DictConfig, output_dir: str | Path | None) -> list[Record]:
     data, model, method_gen = _start_or_restore(cfg, out, system, model, ckpt)
     done = 0 if ckpt is None else int(ckpt["iteration"])
     logger = RunLogger(out, keep_before=None if ckpt is None else done + 1,
-                       hparams=config_hparams(cfg))
+                       hparams=config_hparams(cfg),
+                       list_names={"lengthscale": _input_names(system, model)})
     # wall_s: seconds since run() began, added to what an earlier launch had spent
     earlier = logger.records[-1].wall_s if logger.records else None
     clock = _Clock(start_time, earlier or 0.0)
@@ -130,6 +131,13 @@ def _run(cfg: DictConfig, output_dir: str | Path | None) -> list[Record]:
     n = len(logger.records)
     log.info("run dir: %s (%d iteration%s done)", out.path, n, "" if n == 1 else "s")
     return logger.records
+
+
+def _input_names(system: System, model: DynamicsModel) -> list[str]:
+    """The model's inputs by name: the GP state's it keeps, then the actions (``u``, or
+    ``u0``, ``u1``, ...): the length-scales' order."""
+    kept = [n for i, n in enumerate(system.feature_names) if i not in model.ignored_inputs]
+    return kept + (["u"] if system.d_u == 1 else [f"u{k}" for k in range(system.d_u)])
 
 
 def _start_or_restore(cfg: DictConfig, out: RunDir, system: System, model: DynamicsModel,
@@ -231,7 +239,7 @@ class _Loop(NamedTuple):
         desc = f"{type(method).__name__} {cfg.system_name}"
         for i in tqdm(range(start, int(cfg.n_iter) + 1), desc=desc, unit="iter",
                       initial=start - 1, total=int(cfg.n_iter),
-                      disable=not cfg.progress):
+                      disable=not cfg.progress or not sys.stderr.isatty()):
             with phase_timer(times, "plan"):
                 proposal, plan = propose_or_fall_back(method, model, system, self.method_gen)
             actions = system.clip(proposal.actions)

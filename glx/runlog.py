@@ -36,13 +36,24 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def flatten(record: dict[str, Any], prefix: str = "") -> dict[str, float]:
-    """Nested numeric dict -> ``{"onestep_rmse/theta": v, ...}``; non-numbers dropped."""
+def flatten(record: dict[str, Any], prefix: str = "",
+            list_names: dict[str, list[str]] | None = None) -> dict[str, float]:
+    """Nested numeric dict -> ``{"onestep_rmse/theta": v, ...}``; non-numbers dropped.
+
+    A list of numbers under a key of ``list_names`` whose names it matches in length is
+    kept, one tag per name (``fit/lengthscale/y/ydot``); other lists are dropped.
+    """
     out: dict[str, float] = {}
+    list_names = list_names or {}
     for key, value in record.items():
         tag = f"{prefix}{key}"
         if isinstance(value, dict):
-            out.update(flatten(value, f"{tag}/"))
+            out.update(flatten(value, f"{tag}/", list_names))
+        elif isinstance(value, list) and tag.split("/")[1:2] and any(
+                part in list_names for part in tag.split("/")):
+            names = next(list_names[p] for p in tag.split("/") if p in list_names)
+            if len(names) == len(value) and all(isinstance(v, int | float) for v in value):
+                out.update({f"{tag}/{n}": float(v) for n, v in zip(names, value, strict=True)})
         elif isinstance(value, bool):
             out[tag] = float(value)
         elif isinstance(value, int | float):
@@ -85,6 +96,8 @@ class RunLogger:
     Args:
         run_dir: the run dir.
         hparams: the run's settings for the HParams tab (``None``: none).
+        list_names: names for the entries of numeric lists in records, by key (the
+            model's inputs for ``lengthscale``), so that TensorBoard shows them.
         keep_before: ``None`` starts a fresh ``metrics.jsonl``; an iteration number
             keeps the records of earlier iterations (a resumed run) and drops any
             later ones, which an interrupted iteration may have left. The kept
@@ -92,7 +105,8 @@ class RunLogger:
     """
 
     def __init__(self, run_dir: RunDir, keep_before: int | None = None,
-                 hparams: dict[str, Any] | None = None) -> None:
+                 hparams: dict[str, Any] | None = None,
+                 list_names: dict[str, list[str]] | None = None) -> None:
         run_dir.path.mkdir(parents=True, exist_ok=True)
         self.metrics_path = run_dir / METRICS
         self.records: list[Record] = []
@@ -104,6 +118,7 @@ class RunLogger:
             self.metrics_path.unlink(missing_ok=True)
         self.writer = SummaryWriter(log_dir=str(run_dir / TENSORBOARD))
         self._hparams, self._hparams_end = hparams, None
+        self._list_names = list_names or {}
 
     def log(self, record: Record) -> None:
         """Append one iteration's record; print its summary line to the run's log."""
@@ -112,7 +127,7 @@ class RunLogger:
         data = record.to_json()
         with self.metrics_path.open("a") as fh:
             fh.write(json.dumps(data) + "\n")
-        scalars = flatten(data)
+        scalars = flatten(data, list_names=self._list_names)
         if self._hparams is not None and self._hparams_end is None:
             metrics = {t: 0.0 for t in scalars if t.split("/")[0] in HPARAM_METRICS}
             exp, start, self._hparams_end = hparams_summaries(self._hparams, metrics)

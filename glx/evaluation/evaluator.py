@@ -107,10 +107,25 @@ class Evaluator:
         return exploration_ratio(q, s.box_low[self.grid_idx], s.box_high[self.grid_idx],
                                  s.grid_bins)
 
+    def score(self, rmse_by_dim: dict[str, float], which: str) -> float:
+        """One number for a model: the mean over dimensions of RMSE divided by the
+        spread (standard deviation) of the true values it predicts, ``which`` being
+        ``onestep`` or ``longterm`` (0: perfect; about 1: no better than a constant)."""
+        spread = self._spread[which]
+        return float(sum(rmse_by_dim[n] / float(s) for n, s in zip(self.names, spread,
+                                                                  strict=True)) / len(spread))
+
+    @property
+    def _spread(self) -> dict[str, Tensor]:
+        return {"onestep": self.onestep_true.std(0).clamp_min(1e-12),
+                "longterm": self.longterm_true.std(0).clamp_min(1e-12)}
+
     def __call__(self, model: DynamicsModel, visited: Tensor) -> dict:
-        """All accuracy metrics and the exploration ratio, as a JSON-ready dict."""
+        """All accuracy metrics, their two scores and the exploration ratio (JSON-ready)."""
         one_rmse, one_mape = self.onestep(model)
         long_rmse, long_mape = self.longterm(model)
         return {"onestep_rmse": one_rmse, "onestep_mape": one_mape,
                 "longterm_rmse": long_rmse, "longterm_mape": long_mape,
-                "exploration_ratio": self.exploration(visited)}
+                "exploration_ratio": self.exploration(visited),
+                "onestep_score": self.score(one_rmse, "onestep"),
+                "longterm_score": self.score(long_rmse, "longterm")}

@@ -28,6 +28,9 @@ def num(value: float) -> str:
 
 
 def mean_std_cell(values: list[float]) -> str:
+    """``mean ± std`` over seeds; a single run's value alone (it has no spread)."""
+    if len(values) == 1:
+        return num(values[0])
     return f"{num(statistics.fmean(values))} ± {num(std(values))}"
 
 

@@ -75,12 +75,12 @@ def trajectory_figure(groups: list[Group], desc: RunDescription, out: Path,
                       iteration: int | None = None,
                       projection: tuple[str, str] | None = None) -> list[Path]:
     """``trajectories.<format>``: one panel per group (see the module docstring)."""
-    pair = projection or tuple(desc.projection[:2])
-    ix, iy = _coords(desc, pair)
     picked = [(g, _pick(g, seed, iteration)) for g in groups]
     picked = [(g, p) for g, p in picked if p is not None]
-    if not picked:
+    if not picked:  # no run wrote paths.npz (runs of glx < 0.2)
         return []
+    pair = projection or tuple(desc.projection[:2]) or tuple(desc.box_names[:2])
+    ix, iy = _coords(desc, pair)
     plt, style = _style()
     ncols = min(3, len(picked))
     nrows = math.ceil(len(picked) / ncols)

@@ -8,6 +8,7 @@ beside its ``Task``): ``MujocoSim`` steps a model from joint states, and
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from pathlib import Path
 
@@ -16,6 +17,7 @@ import numpy as np
 
 from glx.systems.checks import positive_int
 
+log = logging.getLogger(__name__)
 Hold = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 ASSETS = Path(__file__).with_name("assets")
 #: the joint types glx's state can hold (positions and velocities, one of each per joint)
@@ -79,6 +81,12 @@ def unsupported_reason(m: mujoco.MjModel) -> str | None:
     return None
 
 
+def _mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings into glx's log instead of a ``MUJOCO_LOG.TXT`` in the working
+    directory (a diverged step is still seen through ``MjData.warning``)."""
+    log.debug("MuJoCo: %s", message)
+
+
 class MujocoSim:
     """A MuJoCo model stepped from joint states with the raw ``mujoco`` bindings.
 
@@ -100,6 +108,7 @@ class MujocoSim:
     def __init__(self, model: mujoco.MjModel, frame_skip: int = 1, source: str = "model",
                  xml_path: Path | None = None) -> None:
         frame_skip = positive_int("system.frame_skip", frame_skip)
+        mujoco.set_mju_user_warning(_mujoco_warning)
         reason = unsupported_reason(model)
         if reason is not None:
             raise ValueError(f"{source}: {reason}")

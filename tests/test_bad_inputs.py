@@ -1,0 +1,110 @@
+"""Every mistake is one line, exit status 2, with nothing left behind — the README's
+table of bad inputs is this test's output.
+
+Each input runs as ``python -m glx <input>`` in an empty directory. The README holds
+the table between ``<!-- bad-inputs:begin -->`` and ``<!-- bad-inputs:end -->``; the test
+fails if it is out of date, and ``GLX_WRITE_README=1 pytest tests/test_bad_inputs.py``
+writes it anew.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV = {**os.environ, "MUJOCO_GL": "disable", "OMP_NUM_THREADS": "1"}
+BEGIN, END = "<!-- bad-inputs:begin -->", "<!-- bad-inputs:end -->"
+BAD_XML = "<mujoco><worldbody><body><joint type='hinge' foo='1'/></body></worldbody></mujoco>"
+FREE_XML = ("<mujoco><worldbody><body name='torso'><freejoint/><geom size='0.1'/></body>"
+            "</worldbody><actuator/></mujoco>")
+#: (what it is, the command line's arguments); ``{dir}`` is the test's directory
+INPUTS = [
+    ("an unknown option", ["method=iglbo"]),
+    ("an unknown option in a sweep", ["-m", "method=random,iglbo"]),
+    ("an unknown key", ["sytem=dmc"]),
+    ("an unknown nested key", ["model.taget=delta"]),
+    ("a value of the wrong type", ["n_iter=two"]),
+    ("a non-positive count", ["n_iter=0"]),
+    ("horizons that do not add up", ["method.T=5"]),
+    ("a horizon below 1", ["method.M=0"]),
+    ("a NaN in x0", ["system.x0=[0,0,nan,0]"]),
+    ("an infinite box bound", ["system.box_high=[20,10,3.14,inf]"]),
+    ("a bound that is no number", ["system.box_high=[20,10,3.14,.inf]"]),
+    ("u_min >= u_max", ["system.u_max=-1.0"]),
+    ("an unknown model target", ["model.target=bogus"]),
+    ("an unknown objective", ["objective=bogus"]),
+    ("no restarts", ["planner.restarts=0"]),
+    ("an MJCF file that does not exist", ["system=mjcf", "system.xml_path={dir}/none.xml"]),
+    ("an MJCF file that does not parse", ["system=mjcf", "system.xml_path={dir}/bad.xml"]),
+    ("an MJCF model with a free joint", ["system=mjcf", "system.xml_path={dir}/free.xml"]),
+    ("x0_qpos beyond a joint's range", ["system=mjcf", "system.xml_path=reacher2",
+                                        "system.x0_qpos=[0,3.5]"]),
+    ("a NaN velocity limit", ["system=mjcf", "system.xml_path=reacher3",
+                              "system.velocity_limit=nan"]),
+    ("an unknown dm_control task", ["system=dmc", "system.task=cartpole/nope"]),
+    ("a dm_control task glx cannot run", ["system=dmc", "system.task=humanoid/stand"]),
+    ("resume=true where there is no run", ["resume=true", "hydra.run.dir={dir}/nothing"]),
+    ("resume= a dir that is no run dir", ["resume={dir}"]),
+    ("a resume mode that is neither a mode nor a dir", ["resume=maybe"]),
+]
+
+
+def _run(args: list[str], where: Path) -> tuple[int, list[str], list[str]]:
+    work = where / "cwd"
+    work.mkdir()
+    (where / "bad.xml").write_text(BAD_XML)
+    (where / "free.xml").write_text(FREE_XML)
+    args = [a.replace("{dir}", str(where)) for a in args]
+    proc = subprocess.run([sys.executable, "-m", "glx", *args], cwd=work, env=ENV,
+                          capture_output=True, text=True, timeout=300)
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    left = sorted(str(p.relative_to(work)) for p in work.rglob("*"))
+    return proc.returncode, lines, left
+
+
+def _table(rows: list[tuple[str, list[str], str]]) -> str:
+    out = ["| mistake | command | what glx says (exit status 2, nothing written) |",
+           "|---|---|---|"]
+    for what, args, line in rows:
+        shown = " ".join(args).replace("{dir}", "/tmp/x").replace("|", "\\|")
+        said = line.replace("/tmp/x/", "…/").replace("|", "\\|")
+        out.append(f"| {what} | `python -m glx {shown}` | `{said}` |")
+    return "\n".join(out)
+
+
+@pytest.fixture(scope="module")
+def outcomes(tmp_path_factory):
+    out = []
+    for what, args in INPUTS:
+        where = tmp_path_factory.mktemp("bad")
+        code, lines, left = _run(args, where)
+        said = lines[-1] if lines else ""
+        out.append((what, args, code, lines, left, said.replace(str(where) + "/", "/tmp/x/")
+                    .replace(str(where), "/tmp/x")))
+    return out
+
+
+@pytest.mark.parametrize("index", range(len(INPUTS)), ids=[w for w, _ in INPUTS])
+def test_each_mistake_is_one_line_exit_2_and_leaves_nothing(outcomes, index):
+    what, args, code, lines, left, _ = outcomes[index]
+    assert code == 2, (args, code, lines)
+    assert len(lines) == 1 and lines[0].startswith("glx: error: "), lines
+    assert not left, f"{args} left {left}"
+
+
+def test_the_readme_table_is_this_tests_output(outcomes):
+    table = _table([(what, args, said) for what, args, _, _, _, said in outcomes])
+    readme = ROOT / "README.md"
+    text = readme.read_text()
+    head, rest = text.split(BEGIN, 1)
+    current = rest.split(END, 1)[0].strip()
+    if os.environ.get("GLX_WRITE_README"):
+        readme.write_text(f"{head}{BEGIN}\n{table}\n{END}{rest.split(END, 1)[1]}")
+        return
+    assert current == table, ("the README's table of bad inputs is out of date: run "
+                              "GLX_WRITE_README=1 pytest tests/test_bad_inputs.py")
