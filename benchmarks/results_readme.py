@@ -23,6 +23,7 @@ import statistics
 from collections import defaultdict
 from pathlib import Path
 
+from beyond import beyond_sections
 from runtime import TABLE_2  # the paper's Table 2 (benchmarks/runtime.py)
 from scipy.stats import spearmanr, wilcoxon
 
@@ -49,6 +50,8 @@ ALPHA = 0.05
 
 
 METHOD_ORDER = method_names()
+#: the paper's comparison: its four methods and the random baseline
+PAPER_ORDER = [m for m in METHOD_ORDER if m in ("random", "sepa", "info", "glob", "iglob")]
 
 
 def scores(groups: list[Group], family: str) -> dict[str, dict[int, float]]:
@@ -68,19 +71,20 @@ def explore(groups: list[Group]) -> dict[str, dict[int, float]]:
 
 def paired(better: dict[int, float], worse: dict[int, float], lower_is_better: bool = True
            ) -> tuple[int, int, float, float, float]:
-    """(seeds, seeds where ``better`` wins, median difference, one-sided p of the claim,
-    one-sided p of the opposite claim); differences are ``better - worse`` in the
-    direction where negative favours ``better``."""
+    """(seeds, seeds where ``better`` wins, median "better by", one-sided p of the claim,
+    one-sided p of the opposite claim). "Better by" is positive where the claim holds,
+    for every measure: ``worse - better`` for scores, ``better - worse`` for the
+    exploration ratio."""
     seeds = sorted(set(better) & set(worse))
-    diff = [better[s] - worse[s] for s in seeds]
+    gain = [worse[s] - better[s] for s in seeds]
     if not lower_is_better:
-        diff = [-d for d in diff]
-    wins = sum(d < 0 for d in diff)
-    if not any(diff):
+        gain = [-g for g in gain]
+    wins = sum(g > 0 for g in gain)
+    if not any(gain):
         return len(seeds), wins, 0.0, 1.0, 1.0
-    return (len(seeds), wins, statistics.median(diff),
-            float(wilcoxon(diff, alternative="less").pvalue),
-            float(wilcoxon(diff, alternative="greater").pvalue))
+    return (len(seeds), wins, statistics.median(gain),
+            float(wilcoxon(gain, alternative="greater").pvalue),
+            float(wilcoxon(gain, alternative="less").pvalue))
 
 
 def verdict(p: float, p_opposite: float) -> str:
@@ -139,7 +143,7 @@ def system_section(system: str, groups: list[Group], n_iter: int) -> tuple[list[
     """(comparison.md lines, README lines) of one system."""
     one, long, expl = scores(groups, "onestep_rmse"), scores(groups, "longterm_rmse"), \
         explore(groups)
-    methods = [m for m in METHOD_ORDER if m in one]
+    methods = [m for m in PAPER_ORDER if m in one]
     k = min(len(v) for v in one.values())
     lines = [f"## {SYSTEMS.get(system, system)} ({system}, {n_iter} iterations, {k} seeds)", "",
              f"Paper (§V): {CLAIMS[system]['text']}; exploration ratios track accuracy.", "",
@@ -148,7 +152,12 @@ def system_section(system: str, groups: list[Group], n_iter: int) -> tuple[list[
     lines += [f"| {m} | {_ms(one[m])} | {_ms(long[m])} | {_ms(expl[m])} |" for m in methods]
     lines += ["", "Score: mean over dimensions of final RMSE / random's mean final RMSE "
               "(lower is better); mean ± std over seeds.", "",
-              "| claim | measure | seeds | better wins | median difference | p (Wilcoxon, "
+              "Columns: *seeds* both methods have; *better wins*: seeds where the claimed "
+              "better method is better; *better by*: the median over seeds of how much it is "
+              "better, positive where the claim holds (for scores: the other's score minus "
+              "its own; for the exploration ratio: its own minus the other's); one-sided "
+              "Wilcoxon p of the claim and of its opposite.", "",
+              "| claim | measure | seeds | better wins | better by (median) | p (Wilcoxon, "
               "one-sided) | p of the opposite | holds |", "|---|---|---|---|---|---|---|---|"]
     verdicts = []
     pairs = [(m, "random") for m in methods if m != "random"] + CLAIMS[system]["order"]
@@ -235,6 +244,14 @@ def time_section(sweeps: dict[str, list[Group]]) -> list[str]:
     return lines
 
 
+def replace_block(path: Path, begin: str, end: str, body: list[str]) -> None:
+    """Replace the text between the markers ``begin`` and ``end`` of a file."""
+    text = path.read_text()
+    if begin in text and end in text:
+        head, rest = text.split(begin, 1)
+        path.write_text(head + begin + "\n".join(body) + end + rest.split(end, 1)[1])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--results", type=Path, default=ROOT / "results")
@@ -248,12 +265,12 @@ def main() -> None:
         sweep = load_sweep(runs)
         if system not in sweep.groups:
             continue
-        groups = sweep.groups[system]
+        groups = [g for g in sweep.groups[system] if g.method in PAPER_ORDER]
         methods = [g.method for g in groups]
         if len(set(methods)) != len(groups):
             raise SystemExit(f"{runs}: expected one group per method; got "
                              f"{[g.label for g in groups]}")
-        if set(methods) != set(METHOD_ORDER):
+        if set(methods) != set(PAPER_ORDER):
             done = len(sweep.jobs("complete"))
             lines += [f"## {SYSTEMS[system]} ({system}): in progress, {done} runs complete "
                       f"(methods {', '.join(methods)})", ""]
@@ -277,7 +294,13 @@ def main() -> None:
              "(`bash benchmarks/study.sh`). Paired tests: one-sided Wilcoxon signed-rank over "
              f"seeds, 'yes' where p < {ALPHA}, 'reversed' where the opposite ordering holds at "
              f"p < {ALPHA}.", "", *lines, *time_section(sweeps), ""]
+    beyond_md, beyond_readme = beyond_sections(args.results, list(sweeps))
+    lines += beyond_md
     (args.results / "comparison.md").write_text("\n".join(lines))
+    text = args.readme.read_text()
+    replace_block(args.readme, "<!-- beyond:begin -->", "<!-- beyond:end -->",
+                  ["", "Generated by `benchmarks/results_readme.py` from `results/`; the "
+                   "paired tests in full in `results/comparison.md`.", "", *beyond_readme])
     text = args.readme.read_text()
     begin, end = "<!-- results:begin -->", "<!-- results:end -->"
     if begin in text and end in text:
