@@ -37,6 +37,10 @@ VARIANTS = {
 }
 
 
+#: an ablation a variant may carry as a suffix: ``reach+delta``
+ABLATIONS = {"delta": ["model.target=delta"], "drop": ["model.drop_invariant=true"]}
+
+
 def _mi_reach(system: str) -> list[str]:
     """MI scored on the last T = 10 steps after M steering-free steps (reach's form)."""
     m = 31 if system == "cartpole" else 51
@@ -44,7 +48,9 @@ def _mi_reach(system: str) -> list[str]:
 
 
 def overrides(name: str, system: str) -> list[str]:
-    return _mi_reach(system) if name == "mi_reach" else VARIANTS[name]
+    base, _, ablation = name.partition("+")
+    out = _mi_reach(system) if base == "mi_reach" else VARIANTS[base]
+    return [*out, *ABLATIONS[ablation]] if ablation else out
 
 
 def run_variant(out: Path, system: str, name: str, seeds: list[int]) -> None:
@@ -67,9 +73,10 @@ def finals(out: Path, system: str, name: str, seeds: list[int], family: str
     return {s: getattr(r.records()[-1], family) for s, r in runs.items() if r.is_complete()}
 
 
-def variant_scores(out: Path, system: str, seeds: list[int], family: str
-                   ) -> dict[str, dict[int, float]]:
-    """``{variant: {seed: score}}``: the mean over dimensions of final RMSE / random's mean."""
+def variant_scores(out: Path, system: str, seeds: list[int], family: str,
+                   names: list[str]) -> dict[str, dict[int, float]]:
+    """``{variant: {seed: score}}``: the mean over dimensions of final RMSE / random's mean
+    (the default model's random runs, for every variant)."""
     rnd = finals(out, system, "random", seeds, family)
     if not rnd:
         return {}
@@ -77,23 +84,23 @@ def variant_scores(out: Path, system: str, seeds: list[int], family: str
     base = {d: statistics.fmean(v[d] for v in rnd.values()) for d in dims}
     return {name: {s: statistics.fmean(v[d] / base[d] for d in dims)
                    for s, v in finals(out, system, name, seeds, family).items()}
-            for name in VARIANTS}
+            for name in names}
 
 
-def section(out: Path, system: str, seeds: list[int]) -> list[str]:
-    one = variant_scores(out, system, seeds, "onestep_rmse")
-    long = variant_scores(out, system, seeds, "longterm_rmse")
+def section(out: Path, system: str, seeds: list[int], names: list[str]) -> list[str]:
+    one = variant_scores(out, system, seeds, "onestep_rmse", names)
+    long = variant_scores(out, system, seeds, "longterm_rmse", names)
     if not one:
         return [f"## {system}: no complete random runs yet", ""]
     rows = [f"## {system}", "", "| variant | seeds | one-step score | long-term score | beats "
             "the best of the paper's four on seeds (one-step / long-term) |",
             "|---|---|---|---|---|"]
-    for name in VARIANTS:
+    for name in names:
         o, lt = one[name], long[name]
         if not o:
             continue
         beat = "-"
-        if name not in (*PAPER, "random"):
+        if name not in (*PAPER, "random") and all(one.get(p) for p in PAPER):
             common = [s for s in o if all(s in one[p] for p in PAPER)]
             wins = [sum(sc[s] < min(table[p][s] for p in PAPER) for s in common)
                     for sc, table in ((o, one), (lt, long))]
@@ -112,14 +119,21 @@ def main() -> None:
     parser.add_argument("--systems", nargs="+", default=["cartpole", "reacher2", "reacher3"])
     parser.add_argument("--seeds", default="500-505")
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    parser.add_argument("--ablations", nargs="*", default=[], choices=list(ABLATIONS),
+                        help="also run each variant with these model settings (cart-pole)")
+    parser.add_argument("--ablation-systems", nargs="*", default=["cartpole"])
     parser.add_argument("--out", type=Path, default=ROOT / "outputs/benchmarks/method_design")
     parser.add_argument("--results", type=Path,
                         default=ROOT / "benchmarks/results/method_design.md")
     args = parser.parse_args()
     a, b = (int(x) for x in args.seeds.split("-"))
     seeds = list(range(a, b + 1))
+    names = {s: list(args.variants) + ([f"{v}+{a}" for a in args.ablations
+                                         for v in args.variants if v != "random"]
+                                        if s in args.ablation_systems else [])
+             for s in args.systems}
     for system in args.systems:
-        for name in args.variants:
+        for name in names[system]:
             run_variant(args.out, system, name, seeds)
     lines = ["# Choosing the new methods' defaults", "",
              f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/method_design.py "
@@ -127,7 +141,7 @@ def main() -> None:
              "RMSE / random's mean final RMSE, averaged over the GP-state dimensions (lower is "
              "better); mean ± std over seeds.", ""]
     for system in args.systems:
-        lines += section(args.out, system, seeds)
+        lines += section(args.out, system, seeds, names[system])
     args.results.write_text("\n".join(lines))
     print("\n".join(lines))
 

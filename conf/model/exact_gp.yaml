@@ -8,4 +8,4 @@ noise_bounds: [1.0e-6, 1.0e-1]
 fit_maxiter: 500
 fitter: batched          # batched: each output its own L-BFGS-B problem (glx) | botorch: fit_gpytorch_mll
 fit_starts: 3            # batched fitter: starts per output (initial, previous fit, random)
-fit_warm_above: null     # past this N a refit starts from the previous fit alone (null: never)
+fit_warm_above: 500      # past this N a refit starts from the previous fit alone (benchmarks/results/fit_starts.md)
