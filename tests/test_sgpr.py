@@ -1,0 +1,135 @@
+"""The sparse GP: Titsias' bound against a dense formula, M = N against the exact GP,
+greedy variance selection against a brute-force pivoted Cholesky, persistence, and
+every method and system on it."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from conftest import CONF, compose_cfg
+from test_contracts import _system_overrides
+from torch.distributions import MultivariateNormal
+
+from glx.build import build, model_kwargs
+from glx.models import DynamicsModel, ExactGPModel, SparseGPModel
+from glx.models.sgpr import greedy_inducing, titsias_bound
+from glx.systems import CartPole
+
+D = torch.float64
+METHODS = sorted(p.stem for p in (CONF / "method").glob("*.yaml"))
+SYSTEMS = sorted(p.stem for p in (CONF / "system").glob("*.yaml"))
+
+
+def _k(a, b, ls, sf2):
+    return sf2 * torch.exp(-0.5 * (((a[:, None] - b[None]) / ls) ** 2).sum(-1))
+
+
+def test_the_bound_is_titsias_collapsed_bound_written_densely():
+    gen = torch.Generator().manual_seed(0)
+    z = torch.rand(40, 3, generator=gen, dtype=D) * 2 - 1
+    y = torch.sin(3 * z[:, 0]) + z[:, 1] * z[:, 2]
+    ls, sf2, sn2 = torch.tensor([0.4, 0.7, 1.3], dtype=D), 1.6, 0.01
+    idx = torch.tensor([[3, 7, 11, 19, 23, 31]])
+    theta = torch.cat([ls, torch.tensor([sf2, sn2], dtype=D)]).log()[None]
+    ours = float(titsias_bound(z, y[None], idx, theta)[0])
+    zi = z[idx[0]]
+    q = _k(z, zi, ls, sf2) @ torch.linalg.solve(_k(zi, zi, ls, sf2), _k(zi, z, ls, sf2))
+    n = len(z)
+    dense = (MultivariateNormal(torch.zeros(n, dtype=D), q + sn2 * torch.eye(n, dtype=D))
+             .log_prob(y) - (n * sf2 - q.trace()) / (2 * sn2))
+    assert ours == pytest.approx(float(dense), rel=1e-8)
+    # with every input inducing, the bound is eq. 3
+    full = torch.arange(n)[None]
+    exact = MultivariateNormal(torch.zeros(n, dtype=D), _k(z, z, ls, sf2)
+                               + sn2 * torch.eye(n, dtype=D)).log_prob(y)
+    assert float(titsias_bound(z, y[None], full, theta)[0]) == pytest.approx(float(exact),
+                                                                           rel=1e-7)
+
+
+def test_greedy_selection_is_a_pivoted_cholesky():
+    gen = torch.Generator().manual_seed(1)
+    z = torch.rand(30, 2, generator=gen, dtype=D)
+    ls, sf2 = torch.tensor([[0.3, 0.5]], dtype=D), torch.tensor([2.0], dtype=D)
+    ours = greedy_inducing(z, ls, sf2, 8)[0].tolist()
+    k = _k(z, z, ls[0], sf2[0])
+    chosen = []
+    for _ in range(8):  # brute force: the largest variance given the chosen so far
+        if chosen:
+            kc = k[chosen][:, chosen]
+            resid = k.diagonal() - (k[:, chosen] @ torch.linalg.solve(kc, k[chosen])).diagonal()
+        else:
+            resid = k.diagonal().clone()
+        resid[chosen] = -1
+        chosen.append(int(resid.argmax()))
+    assert ours == chosen and len(set(ours)) == 8
+
+
+def _fitted_pair(noise=(1e-4, 0.1), n=100):
+    system = CartPole()
+    gen = torch.Generator().manual_seed(0)
+    actions = system.sample_actions(n, gen)
+    f = system.features(system.rollout(actions))
+    exact = ExactGPModel(**model_kwargs(system), noise_bounds=noise)
+    sparse = SparseGPModel(**model_kwargs(system), noise_bounds=noise, n_inducing=n)
+    exact.fit(f[:-1], actions, f[1:])
+    sparse.fit(f[:-1], actions, f[1:])
+    return system, exact, sparse, gen
+
+
+def test_with_every_input_inducing_it_is_the_exact_gp():
+    """Up to K_ZZ's jitter (1e-10 of the signal variance; the formulas converge to the
+    exact posterior as it goes to zero), with a noise floor that keeps K well posed."""
+    system, exact, sparse, gen = _fitted_pair(noise=(1e-3, 0.1))
+    sparse._set_hyperparameters(exact.lengthscale, exact.outputscale, exact.noise)
+    x, u = system.features(system.sample_states(30, gen)), system.sample_actions(30, gen)
+    for a, b in zip(exact.predict(x, u), sparse.predict(x, u), strict=True):
+        torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-4)
+    assert float(sparse.predictor.log_likelihood.sum()) == pytest.approx(
+        float(exact.predictor.log_likelihood.sum()), rel=1e-6)
+
+
+def test_fewer_inducing_points_fit_predict_and_reload(tmp_path):
+    system = CartPole()
+    gen = torch.Generator().manual_seed(2)
+    actions = system.sample_actions(300, gen)
+    f = system.features(system.rollout(actions))
+    model = SparseGPModel(**model_kwargs(system), n_inducing=40)
+    report = model.fit(f[:-1], actions, f[1:])
+    assert report["status"] != "failed" and math.isfinite(report["mll"])
+    assert model.inducing.shape == (5, 40)
+    mean, var = model.predict(f[:10], actions[:10])
+    assert bool((var > 0).all()) and float((mean - f[1:11]).abs().max()) < 1.0
+    model.save(tmp_path / "m.pt")
+    loaded = DynamicsModel.load(tmp_path / "m.pt")
+    assert isinstance(loaded, SparseGPModel)
+    for a, b in zip(loaded.predict(f[:10], actions[:10]), (mean, var), strict=True):
+        assert torch.equal(a, b)
+    second = model.fit(f[:-1], actions, f[1:])  # a refit starts from the previous values
+    assert second["best_start"] == [0] * 5 and second["iterations"] <= report["iterations"]
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_every_method_plans_with_the_sparse_gp(method):
+    cfg = compose_cfg([f"method={method}", "model=sgpr", "model.n_inducing=6"])
+    system, model, meth, _ = build(cfg)
+    gen = torch.Generator().manual_seed(0)
+    actions = system.sample_actions(16, gen)
+    f = system.features(system.rollout(actions))
+    model.fit(f[:-1], actions, f[1:])
+    a = meth.propose(model, system, torch.Generator().manual_seed(1)).actions
+    assert a.shape == (cfg.rollout_length, system.d_u) and bool(torch.isfinite(a).all())
+
+
+@pytest.mark.parametrize("system_name", SYSTEMS)
+def test_every_system_runs_with_the_sparse_gp(system_name, tmp_path):
+    from glx.run import run
+
+    cfg = compose_cfg([*_system_overrides(system_name, tmp_path), "model=sgpr",
+                       "model.n_inducing=6", "method=iglob", "n_iter=1"])
+    records = run(cfg, output_dir=tmp_path / "run")
+    assert records[0].fit["n_inducing"] == 6 and math.isfinite(records[0].onestep_score)
+    import glx
+
+    assert isinstance(glx.load_run(tmp_path / "run").model, SparseGPModel)
