@@ -122,6 +122,8 @@ def main() -> None:
     parser.add_argument("--ablations", nargs="*", default=[], choices=list(ABLATIONS),
                         help="also run each variant with these model settings (cart-pole)")
     parser.add_argument("--ablation-systems", nargs="*", default=["cartpole"])
+    parser.add_argument("--report-only", action="store_true",
+                        help="write the results from the runs there are, running none")
     parser.add_argument("--out", type=Path, default=ROOT / "outputs/benchmarks/method_design")
     parser.add_argument("--results", type=Path,
                         default=ROOT / "benchmarks/results/method_design.md")
@@ -133,9 +135,16 @@ def main() -> None:
                                         if s in args.ablation_systems else [])
              for s in args.systems}
     for system in args.systems:
-        for name in names[system]:
+        for name in names[system] if not args.report_only else []:
             run_variant(args.out, system, name, seeds)
     lines = ["# Choosing the new methods' defaults", "",
+             "Chosen from these: `reach` scores its segment by the log-determinant "
+             "(`method.objective=logdet`: on the 3-link reacher far better than the entropy "
+             "sum, on the cart-pole a little worse); `mi` scores the whole rollout from x0 "
+             "(`M = 0`, Info's form: its reach form, the last 10 of 41 or 61 steps, was worse "
+             "on both systems). A variant marked `+delta` uses `model.target=delta`; its "
+             "scores are on the default model's scale (random actions with the paper's "
+             "model = 1). Seeds of a variant that are missing did not finish.", "",
              f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/method_design.py "
              f"--seeds {args.seeds}` (seeds of our own; the study uses 0-19). Scores: final "
              "RMSE / random's mean final RMSE, averaged over the GP-state dimensions (lower is "

@@ -6,4 +6,4 @@ planner: ${planner}   # the planner= group
 # conf/horizons/reach_<system>.yaml
 M: 31
 T: 10
-objective: entropy_sum   # entropy_sum (eqs. 16-17 on the segment) | logdet (joint information)
+objective: logdet   # logdet (the segment's joint information; benchmarks/results/method_design.md) | entropy_sum (eqs. 16-17 on the segment)

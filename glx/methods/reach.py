@@ -17,9 +17,10 @@ class Reach(PlannedMethod):
     the information of its last ``T`` steps.
 
     ``max_{u_0..u_{M+T-1}} sum_{t=M}^{M+T-1} H[f(x_t, u_t)]`` with ``x_0 = x0`` and
-    ``x_{t+1} = mu(x_t, u_t)`` (eq. 15), the entropy sum of eqs. 16-17 scored on the
-    last ``T`` steps only (``objective="logdet"``: their joint information,
-    ``glx.planning.trajectory_information``). Unlike iGlob (eqs. 17, 18) no start
+    ``x_{t+1} = mu(x_t, u_t)`` (eq. 15): by default the joint information of the last
+    ``T`` steps (``objective="logdet"``, ``glx.planning.trajectory_information``), or
+    the entropy sum of eqs. 16-17 scored on them (``objective="entropy_sum"``; on the
+    3-link reacher it learned markedly worse, ``benchmarks/results/method_design.md``). Unlike iGlob (eqs. 17, 18) no start
     state is a free variable: the segment begins wherever the model says the first
     ``M`` actions take the system, so nothing is planned from a state the model
     cannot reach, and no steering target can lie out of reach. The horizons are
@@ -28,13 +29,12 @@ class Reach(PlannedMethod):
     Args:
         M: steps before the scored segment; T: steps scored.
         planner: the optimiser.
-        objective: ``entropy_sum`` or ``logdet``.
+        objective: ``logdet`` or ``entropy_sum``.
     """
 
     label, family, order = "reach", "global-local", 5
 
-    def __init__(self, *, M: int, T: int, planner: Planner,
-                 objective: str = "entropy_sum") -> None:
+    def __init__(self, *, M: int, T: int, planner: Planner, objective: str = "logdet") -> None:
         super().__init__(planner=planner)
         self.M, self.T = check_horizon("M", M, minimum=0), check_horizon("T", T)
         self.objective, self.score = objective, segment_score(objective, start=self.M)
