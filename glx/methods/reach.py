@@ -20,8 +20,8 @@ class Reach(PlannedMethod):
     ``x_{t+1} = mu(x_t, u_t)`` (eq. 15): by default the joint information of the last
     ``T`` steps (``objective="logdet"``, ``glx.planning.trajectory_information``), or
     the entropy sum of eqs. 16-17 scored on them (``objective="entropy_sum"``; on the
-    3-link reacher it learned markedly worse, ``benchmarks/results/method_design.md``). Unlike iGlob (eqs. 17, 18) no start
-    state is a free variable: the segment begins wherever the model says the first
+    3-link reacher it learned markedly worse, ``benchmarks/results/method_design.md``).
+    Unlike iGlob (eqs. 17, 18) no start state is a free variable: the segment begins wherever the model says the first
     ``M`` actions take the system, so nothing is planned from a state the model
     cannot reach, and no steering target can lie out of reach. The horizons are
     iGlob's of Table 1 (``M + T`` actions executed).
