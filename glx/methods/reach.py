@@ -16,15 +16,16 @@ class Reach(PlannedMethod):
     """One ``(M + T)``-step mean rollout from ``x0`` with every action free, maximising
     the information of its last ``T`` steps.
 
-    ``max_{u_0..u_{M+T-1}} sum_{t=M}^{M+T-1} H[f(x_t, u_t)]`` with ``x_0 = x0`` and
+    ``max_{u_0..u_{M+T-1}} I(steps M..M+T-1)`` with ``x_0 = x0`` and
     ``x_{t+1} = mu(x_t, u_t)`` (eq. 15): by default the joint information of the last
     ``T`` steps (``objective="logdet"``, ``glx.planning.trajectory_information``), or
-    the entropy sum of eqs. 16-17 scored on them (``objective="entropy_sum"``; on the
-    3-link reacher it learned markedly worse, ``benchmarks/results/method_design.md``).
-    Unlike iGlob (eqs. 17, 18) no start state is a free variable: the segment begins wherever the model says the first
-    ``M`` actions take the system, so nothing is planned from a state the model
-    cannot reach, and no steering target can lie out of reach. The horizons are
-    iGlob's of Table 1 (``M + T`` actions executed).
+    the entropy sum of eqs. 16-17 scored on them, ``sum_{t=M}^{M+T-1} H[f(x_t, u_t)]``
+    (``objective="entropy_sum"``; on the 3-link reacher it learned markedly worse,
+    ``benchmarks/results/method_design.md``). Unlike iGlob (eqs. 17, 18) no start state
+    is a free variable: the segment begins wherever the model says the first ``M``
+    actions take the system, so nothing is planned from a state the model cannot
+    reach, and no steering target can lie out of reach. The horizons are iGlob's of
+    Table 1 (``M + T`` actions executed).
 
     Args:
         M: steps before the scored segment; T: steps scored.
