@@ -144,6 +144,11 @@ def _finish(plt, fig, axes, out: Path, name: str, opts: FigureOptions) -> list[P
         labels.append(opts.mark[1])
     fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0),
                ncol=max(1, min(len(labels), int(fig.get_figwidth() // 2.2))), frameon=False)
+    return save(plt, fig, out, name, opts)
+
+
+def save(plt, fig, out: Path, name: str, opts: FigureOptions) -> list[Path]:
+    """``fig`` as ``<out>/<name>.<format>`` for each format (tight, so nothing is cut off)."""
     paths = []
     for fmt in opts.formats:
         path = out / f"{name}.{fmt}"

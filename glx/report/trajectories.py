@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from glx.outputs import REACHED_WITHIN, RunDescription, RunDir
-from glx.report.figures import FONT, PANEL_H, PANEL_W, FigureOptions, _style
+from glx.report.figures import FONT, PANEL_H, PANEL_W, FigureOptions, _style, save
 from glx.report.sweep import Group
 from glx.report.tables import num
 
@@ -121,10 +121,4 @@ def trajectory_figure(groups: list[Group], desc: RunDescription, out: Path,
         fig.legend([handles[lab] for lab in labels], labels, loc="upper center",
                    bbox_to_anchor=(0.5, 0.0), ncol=len(labels), frameon=False)
         fig.suptitle(f"Planned and executed paths ({pair[0]}, {pair[1]})", fontsize=FONT + 1)
-        written = []
-        for fmt in opts.formats:
-            path = out / f"trajectories.{fmt}"
-            fig.savefig(path, dpi=opts.dpi, bbox_inches="tight")
-            written.append(path)
-        plt.close(fig)
-    return written
+        return save(plt, fig, out, "trajectories", opts)
