@@ -64,3 +64,47 @@ def test_restarts_are_independent_problems():
         alone = solve_bounded(_rosenbrock, x0[k:k + 1], lo, hi)
         assert torch.equal(alone.x[0], together.x[k])
         assert int(alone.iterations[0]) == int(together.iterations[k])
+
+
+@pytest.fixture(scope="module")
+def gp_steering():
+    import glx
+    from glx.build import build
+
+    cfg = glx.compose(["method=sepa", "planner.maxiter=200"])
+    system, model, method, _ = build(cfg)
+    gen = torch.Generator().manual_seed(0)
+    actions = system.sample_actions(120, gen)
+    f = system.features(system.rollout(actions))
+    model.fit(f[:-1], actions, f[1:])
+    return system, model, method
+
+
+def test_the_rollout_jacobian_is_exact(gp_steering):
+    """Forward mode through the fused predictor against reverse mode, output by output."""
+    from glx.models.base import DynamicsModel
+
+    system, model, _ = gp_steering
+    gen = torch.Generator().manual_seed(3)
+    a = system.sample_actions(3 * 9, gen).reshape(3, 9, -1)
+    f0 = system.features(system.x0).expand(3, -1)
+    states, jac = model.mean_rollout_jacobian(f0, a)
+    ref_states, ref_jac = DynamicsModel.mean_rollout_jacobian(model, f0, a)
+    torch.testing.assert_close(states, ref_states, rtol=0, atol=1e-12)
+    torch.testing.assert_close(jac, ref_jac, rtol=1e-9, atol=1e-10)
+    assert bool((jac[:, 0] == 0).all())  # x0 does not depend on the actions
+
+
+def test_lm_steering_reaches_lbfgsbs_cost_on_reachable_targets(gp_steering):
+    """On targets the GP can reach, both solvers find the same minimum of eq. 14."""
+    from glx.planning import LbfgsbPlanner
+
+    system, model, method = gp_steering
+    data_states = system.rollout(system.sample_actions(20, torch.Generator().manual_seed(4)))
+    costs = {}
+    for name in ("lm", "lbfgsb"):
+        method.planner = LbfgsbPlanner(least_squares=name, restarts=4, lm_restarts=4)
+        costs[name] = [method.steer(model, system, target, 20, torch.Generator().manual_seed(1))
+                       [1].fval for target in data_states[[8, 14, 20]]]
+    for lm, lb in zip(costs["lm"], costs["lbfgsb"], strict=True):
+        assert lm <= lb * (1 + 1e-5), costs
