@@ -7,7 +7,9 @@
 ``results/<system>/runs`` and a copy made before a change). Per method and GP-state
 dimension: the final one-step and long-term RMSE, mean ± std over the seeds both
 have, the paired after − before difference and its two-sided Wilcoxon signed-rank p;
-a dimension is "worse" where after is higher at p < 0.05.
+a dimension is "worse" where after is higher at p < 0.05, and "worse after Holm" where
+that holds with Holm's correction over every test of the file (so many tests at 0.05
+find about one in twenty by chance).
 """
 
 from __future__ import annotations
@@ -37,7 +39,18 @@ def _ms(v: list[float]) -> str:
     return f"{statistics.fmean(v):.3g} ± {statistics.stdev(v) if len(v) > 1 else 0:.2g}"
 
 
-def compare(before: Path, after: Path, methods: list[str]) -> tuple[list[str], int]:
+def holm(pvalues: list[float]) -> list[float]:
+    """Holm-Bonferroni adjusted p-values (the same order)."""
+    order = sorted(range(len(pvalues)), key=pvalues.__getitem__)
+    adjusted, running = [0.0] * len(pvalues), 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (len(pvalues) - rank) * pvalues[i]))
+        adjusted[i] = running
+    return adjusted
+
+
+def compare(before: Path, after: Path, methods: list[str]) -> tuple[list[str], int, int]:
+    tests: list[tuple[float, bool]] = []
     lines, worse = [], 0
     for m in methods:
         a, b = finals(before, m), finals(after, m)
@@ -57,13 +70,16 @@ def compare(before: Path, after: Path, methods: list[str]) -> tuple[list[str], i
                 p = float(wilcoxon(diff).pvalue) if any(diff) else 1.0
                 bad = p < 0.05 and statistics.median(diff) > 0
                 worse += bad
+                tests.append((p, statistics.median(diff) > 0))
                 cells["before"].append(_ms(x))
                 cells["after"].append(_ms(y))
                 cells["after − before"].append(_ms(diff))
                 cells["p (two-sided)"].append(f"{p:.2g}")
                 cells["worse"].append("**yes**" if bad else "no")
             lines += [f"| {k} | " + " | ".join(v) + " |" for k, v in cells.items()] + [""]
-    return lines, worse
+    adjusted = holm([p for p, _ in tests])
+    worse_holm = sum(q < 0.05 and up for q, (_, up) in zip(adjusted, tests, strict=True))
+    return lines, worse, worse_holm
 
 
 def main() -> None:
@@ -74,11 +90,12 @@ def main() -> None:
     parser.add_argument("--title", default="Accuracy before and after")
     parser.add_argument("--results", type=Path, required=True)
     args = parser.parse_args()
-    lines, worse = compare(args.before, args.after, args.methods)
+    lines, worse, worse_holm = compare(args.before, args.after, args.methods)
     text = [f"## {args.title}", "",
             f"`python benchmarks/before_after.py {args.before} {args.after} --methods "
-            f"{' '.join(args.methods)}`: {worse} dimension(s) significantly worse after "
-            "(two-sided Wilcoxon p < 0.05 with a higher median).", "", *lines]
+            f"{' '.join(args.methods)}`: {worse} dimension(s) worse after at two-sided "
+            f"Wilcoxon p < 0.05 with a higher median; {worse_holm} with Holm's correction "
+            "over all the tests below.", "", *lines]
     args.results.parent.mkdir(parents=True, exist_ok=True)
     mode = "a" if args.results.exists() else "w"
     with args.results.open(mode) as fh:
