@@ -136,7 +136,7 @@ def inner_loop(n_points: int = 488, horizon: int = 61, restarts: int = 8,
 
     import glx
     from glx.build import build
-    from glx.planning.objectives import reach_cost, trajectory_entropy
+    from glx.planning.objectives import reach_cost, reach_residuals, trajectory_entropy
 
     cfg = glx.compose(["system=reacher3"])
     system, model, method, _ = build(cfg)
@@ -157,14 +157,21 @@ def inner_loop(n_points: int = 488, horizon: int = 61, restarts: int = 8,
         x = u.clone().requires_grad_(True)
         reach_cost(model, f0, x, target, *weights).sum().backward()
 
+    def residuals():  # one Levenberg-Marquardt step's model evaluation: r and its Jacobian
+        reach_residuals(model, f0, u, target, *weights)
+
     m, n, d = model.d_f, n_points, system.d_f + system.d_u - len(model.ignored_inputs)
     # FLOPs per step and restart: kernel m*N*(2D), mean m*2N, variance m*2N^2 (forward);
     # backward: m*2N^2 (variance) + m*N*(2D) + small; reach cost has no N^2 terms
     flops = {"entropy": horizon * restarts * m * (4 * n * n + 4 * n * d + 4 * n),
-             "reach": horizon * restarts * m * (4 * n * d + 4 * n)}
+             "reach": horizon * restarts * m * (4 * n * d + 4 * n),
+             # forward mode: kernel, mean and its input Jacobian (one more N x D matmul)
+             "residuals": horizon * restarts * m * (6 * n * d + 4 * n)}
     peak = matmul_gflops()
     lines = [f"- matmul (1024 x 1024, float64, 1 thread): **{peak:.1f} GFLOP/s**"]
-    for name, fn in (("entropy (eqs. 11, 16, 17)", entropy), ("reach cost (eqs. 14, 18)", reach)):
+    for name, key, fn in (("entropy (eqs. 11, 16, 17)", "entropy", entropy),
+                          ("reach cost (eqs. 14, 18)", "reach", reach),
+                          ("reach residuals + Jacobian (one LM step)", "residuals", residuals)):
         fn()
         times = []
         for _ in range(repeats):
@@ -172,10 +179,10 @@ def inner_loop(n_points: int = 488, horizon: int = 61, restarts: int = 8,
             fn()
             times.append(time.perf_counter() - t)
         med = statistics.median(times)
-        key = "entropy" if name.startswith("entropy") else "reach"
         rate = flops[key] / med / 1e9
         lines.append(f"- {name}, N = {n}, {horizon} steps, {restarts} restarts: "
-                     f"{1e3 * med:.1f} ms per objective + gradient, {1 / med:.0f} per second, "
+                     f"{1e3 * med:.1f} ms per evaluation with derivatives, {1 / med:.0f} per "
+                     "second, "
                      f"{rate:.1f} GFLOP/s = {100 * rate / peak:.0f} % of matmul")
     return lines
 
