@@ -48,6 +48,10 @@ def curves(runs: list[RunDir], out: Path) -> list[Path]:
         return save(plt, fig, out, "curves", FigureOptions())
 
 
+def _num(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3g}"
+
+
 def table(runs: list[RunDir]) -> list[str]:
     rows = ["| model | iterations | samples | in-loop min | slowest iteration s | final one-step "
             "score | final long-term score | peak RSS MB |", "|---|---|---|---|---|---|---|---|"]
@@ -55,8 +59,8 @@ def table(runs: list[RunDir]) -> list[str]:
         r = run.records()
         rows.append(f"| {_label(run)} | {r[-1].iteration} | {r[-1].n_samples} | "
                     f"{sum(x.in_loop_seconds for x in r) / 60:.1f} | "
-                    f"{max(x.in_loop_seconds for x in r):.0f} | {r[-1].onestep_score:.3g} | "
-                    f"{r[-1].longterm_score:.3g} | {max(x.peak_rss_mb for x in r):.0f} |")
+                    f"{max(x.in_loop_seconds for x in r):.0f} | {_num(r[-1].onestep_score)} | "
+                    f"{_num(r[-1].longterm_score)} | {max(x.peak_rss_mb for x in r):.0f} |")
     return rows
 
 
