@@ -13,7 +13,7 @@ from test_contracts import _system_overrides
 from torch.distributions import MultivariateNormal
 
 from glx.build import build, model_kwargs
-from glx.models import DynamicsModel, ExactGPModel, SparseGPModel
+from glx.models import DynamicsModel, ExactGPModel, SparseGPModel, sgpr
 from glx.models.sgpr import greedy_inducing, titsias_bound
 from glx.systems import CartPole
 
@@ -106,8 +106,43 @@ def test_fewer_inducing_points_fit_predict_and_reload(tmp_path):
     assert isinstance(loaded, SparseGPModel)
     for a, b in zip(loaded.predict(f[:10], actions[:10]), (mean, var), strict=True):
         assert torch.equal(a, b)
-    second = model.fit(f[:-1], actions, f[1:])  # a refit starts from the previous values
-    assert second["best_start"] == [0] * 5 and second["iterations"] <= report["iterations"]
+    second = model.fit(f[:-1], actions, f[1:])  # a refit: the initial and the previous values
+    assert set(second["best_start"]) <= {0, 1} and 1 in second["best_start"]
+    assert second["iterations"] <= report["iterations"]
+
+
+@pytest.mark.parametrize(("options", "n_starts"), [({}, 2), ({"fit_warm_above": 0}, 1),
+                                                  ({"fit_starts": 1}, 1)])
+def test_refit_starts_as_the_exact_gps(options, n_starts, monkeypatch):
+    """fit_warm_above and fit_starts mean what they mean for the exact GP; best_start
+    labels the starts alike (0 the initial values, 1 the previous fit)."""
+    system = CartPole()
+    gen = torch.Generator().manual_seed(2)
+    actions = system.sample_actions(120, gen)
+    f = system.features(system.rollout(actions))
+    model = SparseGPModel(**{**model_kwargs(system), **options}, n_inducing=30)
+    model.fit(f[:-1], actions, f[1:])
+    seen = []
+    original = sgpr.minimize_batched
+    monkeypatch.setattr(sgpr, "minimize_batched",
+                        lambda func, x0, *a, **k: seen.append(len(x0)) or original(func, x0, *a, **k))
+    second = model.fit(f[:-1], actions, f[1:])
+    assert seen == [5 * n_starts]
+    assert set(second["best_start"]) <= ({1} if n_starts == 1 else {0, 1})
+
+
+def test_the_jitter_on_k_zz_is_recorded():
+    """Duplicated inducing inputs make K_ZZ singular: the escalated jitter is reported."""
+    system = CartPole()
+    gen = torch.Generator().manual_seed(3)
+    actions = system.sample_actions(40, gen)
+    f = system.features(system.rollout(actions))
+    model = SparseGPModel(**model_kwargs(system), n_inducing=10)
+    report = model.fit(f[:-1], actions, f[1:])
+    assert report["jitter"] == pytest.approx(1e-10 * float(model.outputscale.max()))
+    model.inducing = torch.zeros_like(model.inducing)  # every inducing input the same point
+    model._set_hyperparameters(model.lengthscale, model.outputscale, model.noise)
+    assert model.predictor.jitter > 1e-9 * float(model.outputscale.min())
 
 
 @pytest.mark.parametrize("method", METHODS)

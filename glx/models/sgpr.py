@@ -45,11 +45,13 @@ from glx.types import DTYPE
 JITTERS = (1e-10, 1e-8, 1e-6, 1e-4)
 
 
-def _chol_kzz(k_zz: Tensor, outputscale: Tensor) -> tuple[Tensor, Tensor]:
+def _chol_kzz(k_zz: Tensor, outputscale: Tensor) -> tuple[Tensor, Tensor, Tensor]:
     """Cholesky factors of ``K_ZZ`` (`b x M x M`) with the smallest jitter that works per
-    problem; also the factors' ``info`` (nonzero: none worked)."""
+    problem; also the factors' ``info`` (nonzero: none worked) and the jitter added to
+    each problem's diagonal (`b`, in the kernel's units)."""
     eye = torch.eye(k_zz.shape[-1], dtype=k_zz.dtype)
     chol, info = torch.linalg.cholesky_ex(k_zz + JITTERS[0] * outputscale[:, None, None] * eye)
+    jitter = JITTERS[0] * outputscale.clone()
     for rel in JITTERS[1:]:
         bad = info != 0
         if not bool(bad.any()):
@@ -57,8 +59,8 @@ def _chol_kzz(k_zz: Tensor, outputscale: Tensor) -> tuple[Tensor, Tensor]:
         retry, info_r = torch.linalg.cholesky_ex(
             k_zz[bad] + rel * outputscale[bad][:, None, None] * eye)
         chol, info = chol.clone(), info.clone()
-        chol[bad], info[bad] = retry, info_r
-    return chol, info
+        chol[bad], info[bad], jitter[bad] = retry, info_r, rel * outputscale[bad]
+    return chol, info, jitter
 
 
 def greedy_inducing(z: Tensor, lengthscale: Tensor, outputscale: Tensor, m_points: int
@@ -113,7 +115,7 @@ def titsias_bound(z: Tensor, y: Tensor, inducing: Tensor, log_params: Tensor) ->
     zi, si = zs[rows, inducing], sq[rows, inducing]  # b x M x D
     eye = torch.eye(inducing.shape[1], dtype=z.dtype)
     k_zx = se_cross_kernel(zi, si, zs, sq, sf2)  # b x M x N
-    chol, info = _chol_kzz(se_kernel(zi, si, sf2), sf2)
+    chol, info, _ = _chol_kzz(se_kernel(zi, si, sf2), sf2)
     phi = torch.linalg.solve_triangular(chol, k_zx, upper=False)  # b x M x N
     inner = eye + phi @ phi.transpose(-1, -2) / sn2[:, None, None]
     chol_b, info_b = torch.linalg.cholesky_ex(inner)
@@ -146,6 +148,8 @@ class SparseGPModel(ExactGPModel):
         self.n_inducing = n_inducing
         #: indices of each output's inducing inputs among the training data, `m x M`
         self.inducing: Tensor | None = None
+        #: the inducing set chosen by the running fit, taken over by _set_hyperparameters
+        self._pending_inducing: Tensor | None = None
 
     def _fit_batched(self, z: Tensor, ys: Tensor, initial: Hyper,
                      previous: Hyper | None) -> tuple[Hyper, FitOutcome]:
@@ -153,9 +157,12 @@ class SparseGPModel(ExactGPModel):
         select = previous if previous is not None else initial
         inducing = greedy_inducing(z, *select[:2], self.n_inducing)
         pack = lambda h: torch.cat([h[0], h[1][:, None], h[2][:, None]], -1)  # noqa: E731
-        starts = [pack(previous)] if previous is not None else [pack(initial)]
-        if previous is not None and len(z) <= (self.fit_warm_above or 0):
-            starts.insert(0, pack(initial))
+        # labelled as the exact GP's best_start: 0 the initial values, 1 the previous fit
+        labels, starts = [0], [pack(initial)]
+        if previous is not None:
+            warm_only = self.fit_warm_above is not None and len(z) > self.fit_warm_above
+            labels, starts = ([1], [pack(previous)]) if warm_only or self.fit_starts < 2 \
+                else ([0, 1], [pack(initial), pack(previous)])
         bounds = torch.tensor([self.lengthscale_bounds] * d + [self.outputscale_bounds,
                                                               self.noise_bounds], dtype=DTYPE)
         log_bounds = bounds.log()
@@ -186,14 +193,15 @@ class SparseGPModel(ExactGPModel):
         outcome = FitOutcome(FitStatus.overall(statuses),
                              "; ".join(sorted({str(r["message"]) for r in chosen})),
                              max(int(r["nit"]) for r in chosen),
-                             {"best_start": best.tolist(), "n_inducing": inducing.shape[1]})
+                             {"best_start": [labels[b] for b in best.tolist()],
+                              "n_inducing": inducing.shape[1]})
         return (theta[:, :d], theta[:, d], theta[:, d + 1]), outcome
 
     def _set_hyperparameters(self, lengthscale: Tensor, outputscale: Tensor,
                              noise: Tensor) -> None:
         f, u, f_next = self._data
         z = self.input_transform(torch.cat([f, u], -1))
-        if getattr(self, "_pending_inducing", None) is not None:
+        if self._pending_inducing is not None:
             self.inducing, self._pending_inducing = self._pending_inducing, None
         if self.inducing is None or self.inducing.shape[0] != len(outputscale) or \
                 int(self.inducing.max()) >= len(z):  # a fallback's hyperparameters
@@ -245,7 +253,7 @@ def sparse_predictor(x: Tensor, y: Tensor, inducing: Tensor, lengthscale: Tensor
     m_points = inducing.shape[1]
     eye = torch.eye(m_points, dtype=x.dtype)
     k_zx = se_cross_kernel(zs, z_sq, xs, x_sq, outputscale)  # m x M x N
-    chol, info = _chol_kzz(se_kernel(zs, z_sq, outputscale), outputscale)
+    chol, info, jitter = _chol_kzz(se_kernel(zs, z_sq, outputscale), outputscale)
     if bool(info.any()):
         raise torch.linalg.LinAlgError("no jitter gave K_ZZ a Cholesky factor")
     phi = torch.linalg.solve_triangular(chol, k_zx, upper=False)
@@ -259,5 +267,6 @@ def sparse_predictor(x: Tensor, y: Tensor, inducing: Tensor, lengthscale: Tensor
     root = evecs * evals.clamp_min(0.0).sqrt()[:, None, :]
     g = torch.linalg.solve_triangular(chol.transpose(-1, -2), root, upper=True)
     return ExactPredictor(zs, center, z_sq, weight, outputscale, alpha * output_scale[:, None],
-                          g, output_scale**2, noise * output_scale**2, bound, 0.0)
+                          g, output_scale**2, noise * output_scale**2, bound,
+                          float(jitter.max()))
 
