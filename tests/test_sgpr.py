@@ -124,8 +124,12 @@ def test_refit_starts_as_the_exact_gps(options, n_starts, monkeypatch):
     model.fit(f[:-1], actions, f[1:])
     seen = []
     original = sgpr.minimize_batched
-    monkeypatch.setattr(sgpr, "minimize_batched",
-                        lambda func, x0, *a, **k: seen.append(len(x0)) or original(func, x0, *a, **k))
+
+    def counting(func, x0, *args, **kwargs):
+        seen.append(len(x0))
+        return original(func, x0, *args, **kwargs)
+
+    monkeypatch.setattr(sgpr, "minimize_batched", counting)
     second = model.fit(f[:-1], actions, f[1:])
     assert seen == [5 * n_starts]
     assert set(second["best_start"]) <= ({1} if n_starts == 1 else {0, 1})
