@@ -74,7 +74,7 @@ class ComparingPlanner(LbfgsbPlanner):
         if getattr(self, "steering", False):
             return res
         row = {"kind": "entropy", "n": lower.numel(), **self.context,
-               "fvals": res.fvals.tolist(), "time": res.runtime}
+               "fvals": res.fvals.tolist(), "time": res.runtime, "schema": 2}
         key = lower.numel()
         if key in self.previous:  # warm start: the previous iteration's solution
             warm = LbfgsbPlanner(restarts=1).minimize(objective, lower, upper,
@@ -126,10 +126,11 @@ def steer_table(rows: list[dict[str, Any]]) -> list[str]:
 
 
 def entropy_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The entropy problems' rows (runs of an earlier version of this benchmark also
-    recorded each run's own L-BFGS-B steering solve, right after its steering row)."""
+    """The entropy problems' rows. Rows without ``schema`` come from an earlier version
+    of this benchmark, which also recorded each run's own L-BFGS-B steering solve as an
+    entropy row right after its steering row; those are left out."""
     return [r for i, r in enumerate(rows) if r["kind"] == "entropy"
-            and not (i and rows[i - 1]["kind"] == "steer")]
+            and ("schema" in r or not (i and rows[i - 1]["kind"] == "steer"))]
 
 
 def restart_table(rows: list[dict[str, Any]]) -> list[str]:
