@@ -21,6 +21,7 @@ from pathlib import Path
 from scipy.stats import wilcoxon
 
 from glx.outputs import RunDir
+from glx.report.tables import mean_std_cell
 
 FAMILIES = ("onestep_rmse", "longterm_rmse")
 
@@ -33,10 +34,6 @@ def finals(runs: Path, method: str) -> dict[int, dict[str, dict[str, float]]]:
             last = run.records()[-1]
             out[int(d.name.rsplit("seed", 1)[1])] = {f: getattr(last, f) for f in FAMILIES}
     return out
-
-
-def _ms(v: list[float]) -> str:
-    return f"{statistics.fmean(v):.3g} ± {statistics.stdev(v) if len(v) > 1 else 0:.2g}"
 
 
 def holm(pvalues: list[float]) -> list[float]:
@@ -71,9 +68,9 @@ def compare(before: Path, after: Path, methods: list[str]) -> tuple[list[str], i
                 bad = p < 0.05 and statistics.median(diff) > 0
                 worse += bad
                 tests.append((p, statistics.median(diff) > 0))
-                cells["before"].append(_ms(x))
-                cells["after"].append(_ms(y))
-                cells["after − before"].append(_ms(diff))
+                cells["before"].append(mean_std_cell(x))
+                cells["after"].append(mean_std_cell(y))
+                cells["after − before"].append(mean_std_cell(diff))
                 cells["p (two-sided)"].append(f"{p:.2g}")
                 cells["worse"].append("**yes**" if bad else "no")
             lines += [f"| {k} | " + " | ".join(v) + " |" for k, v in cells.items()] + [""]

@@ -1,17 +1,7 @@
 """The study beyond the paper: the new methods against the paper's, and the ablations.
 
 For ``benchmarks/results_readme.py``: comparison.md's "Beyond the paper" part and the
-README's section of that name.
-
-Scores are those of the study: per run, the
-mean over GP-state dimensions of the final RMSE divided by random actions' mean final
-RMSE with the default model (so that runs with another model setting, the ablations,
-are on the same scale: 1 = random actions with the paper's model).
-
-Paired tests: one-sided Wilcoxon signed-rank over the seeds both have; "better by" is
-the median over seeds of how much the first method is better (a positive number for
-every measure: score of the other minus score of this one, or exploration ratio of
-this one minus the other's).
+README's section of that name. Scores and paired tests as in ``benchmarks/scoring.py``.
 """
 
 from __future__ import annotations
@@ -19,45 +9,33 @@ from __future__ import annotations
 import statistics
 from pathlib import Path
 
-from scipy.stats import wilcoxon
+from scoring import (
+    ABLATIONS,
+    ALPHA,
+    FAMILIES,
+    PAPER,
+    SYSTEMS,
+    baseline,
+    cell,
+    group_finals,
+    group_scores,
+    paired,
+)
 
 from glx.report import Group, load_sweep
 
-PAPER = ("sepa", "info", "glob", "iglob")
 NEW = ("reach", "mi")
-ALPHA = 0.05
-ABLATIONS = {"delta": "model.target=delta", "drop": "model.drop_invariant=true"}
-
-
-def finals(group: Group, family: str) -> dict[int, dict[str, float]]:
-    return {r.seed: getattr(r.records[-1], family) for r in group.runs}
-
-
-def scores(groups: dict[str, Group], base: dict[str, float], family: str
-           ) -> dict[str, dict[int, float]]:
-    """``{method: {seed: score}}`` against the baseline's mean final RMSE per dimension."""
-    return {m: {s: statistics.fmean(v[d] / base[d] for d in base)
-                for s, v in finals(g, family).items()} for m, g in groups.items()}
-
-
-def baseline(groups: dict[str, Group], family: str) -> dict[str, float]:
-    rnd = finals(groups["random"], family)
-    dims = list(next(iter(rnd.values())))
-    return {d: statistics.fmean(v[d] for v in rnd.values()) for d in dims}
+#: comparison.md's words on this part
+EXPLAINED = ("Scores as in the study's comparison above, on the default model's scale: "
+             "the mean over GP-state dimensions of the final RMSE divided by random "
+             "actions' mean final RMSE with the default model (1 = random actions with the "
+             "paper's model). Paired tests: one-sided Wilcoxon signed-rank over the seeds "
+             "both have; \"better by\" is the median over seeds of how much the first "
+             "method is better, positive for every measure.")
 
 
 def exploration(groups: dict[str, Group]) -> dict[str, dict[int, float]]:
     return {m: g.final("exploration_ratio") for m, g in groups.items()}
-
-
-def better_by(a: dict[int, float], b: dict[int, float], lower_is_better: bool = True
-              ) -> tuple[int, float, float]:
-    """``(seeds, median better-by (positive: a better), one-sided p that a is better)``."""
-    seeds = sorted(set(a) & set(b))
-    gain = [(b[s] - a[s]) if lower_is_better else (a[s] - b[s]) for s in seeds]
-    if not any(gain):
-        return len(seeds), 0.0, 1.0
-    return len(seeds), statistics.median(gain), float(wilcoxon(gain, alternative="greater").pvalue)
 
 
 def by_method(runs: Path, system: str) -> dict[str, Group]:
@@ -68,21 +46,16 @@ def by_method(runs: Path, system: str) -> dict[str, Group]:
     return {g.method: g for g in sweep.groups.get(system, [])}
 
 
-def _ms(values: dict[int, float]) -> str:
-    v = list(values.values())
-    return f"{statistics.fmean(v):.3g} ± {statistics.stdev(v) if len(v) > 1 else 0:.2g}"
-
-
 def table(groups: dict[str, Group], base: dict[str, dict[str, float]], methods: list[str]
           ) -> tuple[list[str], dict[str, dict[str, dict[int, float]]]]:
     """Markdown rows of scores and exploration; and the per-seed tables behind them."""
-    t = {"one-step": scores(groups, base["onestep_rmse"], "onestep_rmse"),
-         "long-term": scores(groups, base["longterm_rmse"], "longterm_rmse"),
+    t = {"one-step": group_scores(groups, "onestep_rmse", base["onestep_rmse"]),
+         "long-term": group_scores(groups, "longterm_rmse", base["longterm_rmse"]),
          "exploration": exploration(groups)}
     rows = ["| method | seeds | one-step score | long-term score | exploration ratio |",
             "|---|---|---|---|---|"]
-    rows += [f"| {m} | {len(t['one-step'][m])} | {_ms(t['one-step'][m])} | "
-             f"{_ms(t['long-term'][m])} | {_ms(t['exploration'][m])} |"
+    rows += [f"| {m} | {len(t['one-step'][m])} | {cell(t['one-step'][m])} | "
+             f"{cell(t['long-term'][m])} | {cell(t['exploration'][m])} |"
              for m in methods if m in groups]
     return rows, t
 
@@ -98,10 +71,10 @@ def tests(t: dict[str, dict[str, dict[int, float]]], new: list[str], others: lis
             if m not in t["one-step"] or o not in t["one-step"]:
                 continue
             for measure, table_ in t.items():
-                n, gain, p = better_by(table_[m], table_[o], measure != "exploration")
-                out[(m, o, measure)] = (gain, p)
-                rows.append(f"| {m} | {o} | {measure} | {n} | {gain:+.3g} | {p:.2g} | "
-                            f"{'yes' if p < ALPHA else 'no'} |")
+                test = paired(table_[m], table_[o], measure != "exploration")
+                out[(m, o, measure)] = (test.better_by, test.p)
+                rows.append(f"| {m} | {o} | {measure} | {test.seeds} | {test.better_by:+.3g} "
+                            f"| {test.p:.2g} | {'yes' if test.p < ALPHA else 'no'} |")
     return rows, out
 
 
@@ -123,10 +96,6 @@ def aim(new: list[str], results: dict[str, dict[tuple[str, str, str], tuple[floa
     return lines
 
 
-NAMES = {"cartpole": "cart-pole", "reacher2": "modified Reacher-v2",
-         "reacher3": "3-link reacher"}
-
-
 def _best(t: dict[str, dict[int, float]], methods: list[str]) -> str:
     ranked = sorted((m for m in methods if m in t), key=lambda m: statistics.fmean(t[m].values()))
     return " < ".join(ranked)
@@ -138,14 +107,14 @@ def system_part(results: Path, system: str
     groups = by_method(results / system / "runs", system)
     if "random" not in groups or not any(m in groups for m in NEW):
         return [], [], {}
-    base = {f: baseline(groups, f) for f in ("onestep_rmse", "longterm_rmse")}
+    base = {f: baseline(group_finals(groups["random"], f)) for f in FAMILIES}
     order = [m for m in ("random", *PAPER, *NEW) if m in groups]
     rows, t = table(groups, base, order)
     new = [m for m in NEW if m in groups]
     test_rows, res = tests(t, new, [m for m in ("random", *PAPER) if m in groups])
-    md = [f"## {NAMES.get(system, system)} ({system})", "", *rows, "",
+    md = [f"## {SYSTEMS.get(system, system)} ({system})", "", *rows, "",
           "Each new method against each of the others:", "", *test_rows, ""]
-    readme = [f"**{NAMES.get(system, system)}**, one-step score best first: "
+    readme = [f"**{SYSTEMS.get(system, system)}**, one-step score best first: "
               f"{_best(t['one-step'], order)}; long-term: {_best(t['long-term'], order)}.",
               "", *rows, ""]
     for name, setting in ABLATIONS.items():
@@ -156,8 +125,9 @@ def system_part(results: Path, system: str
         gains = []
         for m in (x for x in ("random", *PAPER, *NEW) if x in ab and x in groups):
             for measure in ("one-step", "long-term"):
-                n, gain, p = better_by(ab_t[measure][m], t[measure][m])
-                gains.append(f"| {m} | {measure} | {n} | {gain:+.3g} | {p:.2g} |")
+                test = paired(ab_t[measure][m], t[measure][m])
+                gains.append(f"| {m} | {measure} | {test.seeds} | {test.better_by:+.3g} | "
+                             f"{test.p:.2g} |")
         md += [f"### {system} with `{setting}`", "", "Scores on the default model's scale "
                "(random actions with the paper's model = 1):", "", *ab_rows, "",
                f"What `{setting}` gains over the default model, per method (paired):", "",
@@ -173,8 +143,7 @@ def system_part(results: Path, system: str
 
 def beyond_sections(results: Path, systems: list[str]) -> tuple[list[str], list[str]]:
     """comparison.md's "Beyond the paper" part and the README's section body."""
-    explained = " ".join(__doc__.split("\n\n")[1:]).replace("\n", " ")
-    md, readme, all_tests = ["# Beyond the paper", "", explained, ""], [], {}
+    md, readme, all_tests = ["# Beyond the paper", "", EXPLAINED, ""], [], {}
     for system in systems:
         m, r, res = system_part(results, system)
         md, readme = md + m, readme + r
@@ -184,7 +153,8 @@ def beyond_sections(results: Path, systems: list[str]) -> tuple[list[str], list[
         return [], ["The study of the new methods has not run yet (`METHODS=\"reach mi\" "
                     "bash benchmarks/study.sh`)."]
     verdict = ["Does one method beat each of Sepa, Info, Glob and iGlob on the one-step and "
-               "the long-term score on every system (one-sided paired Wilcoxon, p < 0.05)?", "",
+               f"the long-term score on every system (one-sided paired Wilcoxon, p < {ALPHA})?",
+               "",
                *aim([m for m in NEW if any((m, "sepa", "one-step") in r
                                            for r in all_tests.values())], all_tests), ""]
     return md + ["## The aim", "", *verdict], [*readme, *verdict]

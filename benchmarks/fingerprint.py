@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from glx.outputs import DATA, METRICS, is_complete
+from glx.outputs import DATA, MACHINE_KEYS, METRICS, is_complete
 
 #: name -> overrides; every system, every method, the model options
 CASES: dict[str, list[str]] = {
@@ -43,14 +43,11 @@ CASES: dict[str, list[str]] = {
     "dmc_pendulum_iglob": ["system=dmc", "system.task=pendulum/swingup", "method=iglob",
                            "n_iter=1"],
 }
-MACHINE = ("time", "wall_s", "peak_rss_mb")
-
-
 def _strip(value: Any) -> Any:
     """A record without the values that measure the machine (any key ending in time)."""
     if isinstance(value, dict):
         return {k: _strip(v) for k, v in value.items()
-                if k not in MACHINE and not k.endswith("/time") and k != "runtime"}
+                if k not in MACHINE_KEYS and not k.endswith("/time") and k != "runtime"}
     if isinstance(value, list):
         return [_strip(v) for v in value]
     return value

@@ -14,8 +14,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from readme_blocks import replace_block
+
 from glx.outputs import RunDir
-from glx.report.figures import FigureOptions, _style, save
+from glx.report.figures import FigureOptions, pyplot_style, save
 
 
 def _label(run: RunDir) -> str:
@@ -26,7 +28,7 @@ def _label(run: RunDir) -> str:
 
 
 def curves(runs: list[RunDir], out: Path) -> list[Path]:
-    plt, style = _style()
+    plt, style = pyplot_style()
     with plt.rc_context(style):
         fig, axes = plt.subplots(1, 3, figsize=(7.5, 2.3), layout="constrained")
         for i, run in enumerate(runs):
@@ -76,12 +78,8 @@ def main() -> None:
     rows = table(runs)
     (out / "long_run.md").write_text("\n".join(rows) + "\n")
     if args.readme is not None:
-        text = args.readme.read_text()
-        begin, end = "<!-- long-run:begin -->", "<!-- long-run:end -->"
-        if begin in text and end in text:
-            head, rest = text.split(begin, 1)
-            args.readme.write_text(head + begin + "\n" + "\n".join(rows) + "\n" + end
-                                   + rest.split(end, 1)[1])
+        args.readme.write_text(replace_block(args.readme.read_text(), "<!-- long-run:begin -->",
+                                             "<!-- long-run:end -->", rows))
     print("\n".join(rows))
 
 

@@ -15,21 +15,23 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+from scoring import ABLATIONS, PAPER, baseline, cell, scores
+
+import glx
 from glx.outputs import RunDir, is_complete
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER = ("sepa", "info", "glob", "iglob")
-#: name -> overrides; horizons per system come from the method's own files
+#: name -> overrides; horizons per system come from the method's own files; each
+#: objective spelled out, so that a variant stays what it was when a default changes
 VARIANTS = {
     "random": ["method=random"],
     **{m: [f"method={m}"] for m in PAPER},
-    "reach": ["method=reach"],
+    "reach": ["method=reach", "method.objective=entropy_sum"],
     "reach_logdet": ["method=reach", "method.objective=logdet"],
     "info_logdet": ["method=info", "method.objective=logdet"],
     "mi": ["method=mi"],
@@ -37,20 +39,18 @@ VARIANTS = {
 }
 
 
-#: an ablation a variant may carry as a suffix: ``reach+delta``
-ABLATIONS = {"delta": ["model.target=delta"], "drop": ["model.drop_invariant=true"]}
-
-
 def _mi_reach(system: str) -> list[str]:
-    """MI scored on the last T = 10 steps after M steering-free steps (reach's form)."""
-    m = 31 if system == "cartpole" else 51
-    return ["method=mi", f"method.M={m}", "method.T=10"]
+    """MI scored on the last T steps after M steering-free steps: reach's horizons."""
+    reach = glx.compose([f"system={system}", "method=reach"]).method
+    return ["method=mi", f"method.M={reach.M}", f"method.T={reach.T}"]
 
 
 def overrides(name: str, system: str) -> list[str]:
+    """A variant's overrides; a suffix ``+<ablation>`` (``reach+delta``) adds the
+    ablation's model setting."""
     base, _, ablation = name.partition("+")
     out = _mi_reach(system) if base == "mi_reach" else VARIANTS[base]
-    return [*out, *ABLATIONS[ablation]] if ablation else out
+    return [*out, ABLATIONS[ablation]] if ablation else out
 
 
 def run_variant(out: Path, system: str, name: str, seeds: list[int]) -> None:
@@ -75,16 +75,13 @@ def finals(out: Path, system: str, name: str, seeds: list[int], family: str
 
 def variant_scores(out: Path, system: str, seeds: list[int], family: str,
                    names: list[str]) -> dict[str, dict[int, float]]:
-    """``{variant: {seed: score}}``: the mean over dimensions of final RMSE / random's mean
-    (the default model's random runs, for every variant)."""
+    """``{variant: {seed: score}}`` against the default model's random runs, for every
+    variant."""
     rnd = finals(out, system, "random", seeds, family)
     if not rnd:
         return {}
-    dims = list(next(iter(rnd.values())))
-    base = {d: statistics.fmean(v[d] for v in rnd.values()) for d in dims}
-    return {name: {s: statistics.fmean(v[d] / base[d] for d in dims)
-                   for s, v in finals(out, system, name, seeds, family).items()}
-            for name in names}
+    base = baseline(rnd)
+    return {name: scores(finals(out, system, name, seeds, family), base) for name in names}
 
 
 def section(out: Path, system: str, seeds: list[int], names: list[str]) -> list[str]:
@@ -105,13 +102,8 @@ def section(out: Path, system: str, seeds: list[int], names: list[str]) -> list[
             wins = [sum(sc[s] < min(table[p][s] for p in PAPER) for s in common)
                     for sc, table in ((o, one), (lt, long))]
             beat = f"{wins[0]} / {wins[1]} of {len(common)}"
-        rows.append(f"| {name} | {len(o)} | {_ms(o)} | {_ms(lt)} | {beat} |")
+        rows.append(f"| {name} | {len(o)} | {cell(o)} | {cell(lt)} | {beat} |")
     return [*rows, ""]
-
-
-def _ms(values: dict[int, float]) -> str:
-    v = list(values.values())
-    return f"{statistics.fmean(v):.3g} ± {statistics.stdev(v) if len(v) > 1 else 0:.2g}"
 
 
 def main() -> None:

@@ -10,10 +10,7 @@ initial data), and the paper's Table 2 beside glx's times. The README section
 between ``<!-- results:begin -->`` and ``<!-- results:end -->`` is replaced by a
 summary of the same numbers; nothing in it is typed by hand.
 
-Accuracy score of a run: the mean over GP-state dimensions of its final RMSE
-divided by the mean final RMSE of ``random`` on that dimension (1 = as good as
-random actions; lower is better), for one-step (eq. 20) and long-term (eq. 23)
-prediction. Dimensions are put on one scale this way because their units differ.
+Scores and paired tests as in ``benchmarks/scoring.py``.
 """
 
 from __future__ import annotations
@@ -24,15 +21,15 @@ from collections import defaultdict
 from pathlib import Path
 
 from beyond import beyond_sections
+from readme_blocks import replace_block
 from runtime import TABLE_2  # the paper's Table 2 (benchmarks/runtime.py)
-from scipy.stats import spearmanr, wilcoxon
+from scipy.stats import spearmanr
+from scoring import ALPHA, PAPER, SYSTEMS, cell, group_scores, paired, verdict
 
 from glx.methods.catalog import method_names
 from glx.report import Group, in_loop_seconds, load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
-SYSTEMS = {"cartpole": "cart-pole", "reacher2": "modified Reacher-v2",
-           "reacher3": "3-link reacher"}
 # §V: (better, worse) pairs of the paper's orderings; "≈" pairs are reported, not tested
 CLAIMS = {
     "cartpole": {"order": [("glob", "sepa"), ("iglob", "sepa"), ("sepa", "info"),
@@ -46,49 +43,12 @@ CLAIMS = {
                            ("iglob", "glob")],
                  "text": "Glob ≈ iGlob best, then Info, Sepa worst"},
 }
-ALPHA = 0.05
-
-
-METHOD_ORDER = method_names()
-#: the paper's comparison: its four methods and the random baseline
-PAPER_ORDER = [m for m in METHOD_ORDER if m in ("random", "sepa", "info", "glob", "iglob")]
-
-
-def scores(groups: list[Group], family: str) -> dict[str, dict[int, float]]:
-    """``{method: {seed: score}}``, the accuracy score of the module docstring."""
-    by_method = {g.method: g for g in groups}
-    dims = list(getattr(groups[0].runs[0].records[-1], family))
-    base = {d: statistics.fmean(by_method["random"].final(f"{family}/{d}").values())
-            for d in dims}
-    finals = {m: {d: g.final(f"{family}/{d}") for d in dims} for m, g in by_method.items()}
-    return {m: {s: statistics.fmean(finals[m][d][s] / base[d] for d in dims)
-                for s in finals[m][dims[0]]} for m in by_method}
+#: the paper's comparison: its four methods and the random baseline, in glx's order
+PAPER_ORDER = [m for m in method_names() if m in ("random", *PAPER)]
 
 
 def explore(groups: list[Group]) -> dict[str, dict[int, float]]:
     return {g.method: g.final("exploration_ratio") for g in groups}
-
-
-def paired(better: dict[int, float], worse: dict[int, float], lower_is_better: bool = True
-           ) -> tuple[int, int, float, float, float]:
-    """(seeds, seeds where ``better`` wins, median "better by", one-sided p of the claim,
-    one-sided p of the opposite claim). "Better by" is positive where the claim holds,
-    for every measure: ``worse - better`` for scores, ``better - worse`` for the
-    exploration ratio."""
-    seeds = sorted(set(better) & set(worse))
-    gain = [worse[s] - better[s] for s in seeds]
-    if not lower_is_better:
-        gain = [-g for g in gain]
-    wins = sum(g > 0 for g in gain)
-    if not any(gain):
-        return len(seeds), wins, 0.0, 1.0, 1.0
-    return (len(seeds), wins, statistics.median(gain),
-            float(wilcoxon(gain, alternative="greater").pvalue),
-            float(wilcoxon(gain, alternative="less").pvalue))
-
-
-def verdict(p: float, p_opposite: float) -> str:
-    return "yes" if p < ALPHA else ("reversed" if p_opposite < ALPHA else "not shown")
 
 
 def restart_gap(groups: list[Group],
@@ -134,22 +94,18 @@ def target_stats(groups: list[Group]) -> dict[str, tuple[float, float, str]]:
     return out
 
 
-def _ms(values: dict[int, float]) -> str:
-    v = list(values.values())
-    return f"{statistics.fmean(v):.3g} ± {statistics.stdev(v) if len(v) > 1 else 0:.2g}"
-
-
 def system_section(system: str, groups: list[Group], n_iter: int) -> tuple[list[str], list[str]]:
     """(comparison.md lines, README lines) of one system."""
-    one, long, expl = scores(groups, "onestep_rmse"), scores(groups, "longterm_rmse"), \
-        explore(groups)
+    by = {g.method: g for g in groups}
+    one, long = group_scores(by, "onestep_rmse"), group_scores(by, "longterm_rmse")
+    expl = explore(groups)
     methods = [m for m in PAPER_ORDER if m in one]
     k = min(len(v) for v in one.values())
     lines = [f"## {SYSTEMS.get(system, system)} ({system}, {n_iter} iterations, {k} seeds)", "",
              f"Paper (§V): {CLAIMS[system]['text']}; exploration ratios track accuracy.", "",
              "| method | one-step score | long-term score | exploration ratio |",
              "|---|---|---|---|"]
-    lines += [f"| {m} | {_ms(one[m])} | {_ms(long[m])} | {_ms(expl[m])} |" for m in methods]
+    lines += [f"| {m} | {cell(one[m])} | {cell(long[m])} | {cell(expl[m])} |" for m in methods]
     lines += ["", "Score: mean over dimensions of final RMSE / random's mean final RMSE "
               "(lower is better); mean ± std over seeds.", "",
               "Columns: *seeds* both methods have; *better wins*: seeds where the claimed "
@@ -167,10 +123,11 @@ def system_section(system: str, groups: list[Group], n_iter: int) -> tuple[list[
                                  ("exploration", expl, False)):
             if better not in table or worse not in table:
                 continue
-            n, wins, med, p, p_opp = paired(table[better], table[worse], low)
-            held.append(verdict(p, p_opp))
-            lines.append(f"| {better} better than {worse} | {name} | {n} | {wins} | "
-                         f"{med:+.3g} | {p:.3g} | {p_opp:.3g} | {held[-1]} |")
+            test = paired(table[better], table[worse], low)
+            held.append(verdict(test))
+            lines.append(f"| {better} better than {worse} | {name} | {test.seeds} | "
+                         f"{test.wins} | {test.better_by:+.3g} | {test.p:.3g} | "
+                         f"{test.p_opposite:.3g} | {held[-1]} |")
         verdicts.append((better, worse, held))
     means = {m: statistics.fmean(one[m].values()) for m in methods}
     rho = spearmanr([means[m] for m in methods],
@@ -204,7 +161,7 @@ def system_section(system: str, groups: list[Group], n_iter: int) -> tuple[list[
               f"paper: {CLAIMS[system]['text']}). One-step score, best first: {order}.", "",
               "| method | one-step score | long-term score | exploration ratio |",
               "|---|---|---|---|",
-              *(f"| {m} | {_ms(one[m])} | {_ms(long[m])} | {_ms(expl[m])} |" for m in methods),
+              *(f"| {m} | {cell(one[m])} | {cell(long[m])} | {cell(expl[m])} |" for m in methods),
               "", f"Paired tests over seeds (one-step / long-term / exploration ratio; yes: "
               f"p < {ALPHA}; reversed: the opposite holds at p < {ALPHA}):"]
     for better, worse, held in verdicts:
@@ -221,12 +178,12 @@ def time_section(sweeps: dict[str, list[Group]]) -> list[str]:
              "paper's figure and the ratio "
              "beside it. Info on the reachers: the paper's figure covers 4 iterations, glx's "
              "all of them (its first 4 in parentheses).", "",
-             "| system | " + " | ".join(("sepa", "info", "glob", "iglob")) + " |",
+             "| system | " + " | ".join(PAPER) + " |",
              "|---|---|---|---|---|"]
     for system, groups in sweeps.items():
         cells = []
         by = {g.method: g for g in groups}
-        for m in ("sepa", "info", "glob", "iglob"):
+        for m in PAPER:
             if m not in by:
                 cells.append("-")
                 continue
@@ -242,14 +199,6 @@ def time_section(sweeps: dict[str, list[Group]]) -> list[str]:
             cells.append(f"{cell}; paper {paper} s ({ratio:.0f}×)")
         lines.append(f"| {system} | " + " | ".join(cells) + " |")
     return lines
-
-
-def replace_block(path: Path, begin: str, end: str, body: list[str]) -> None:
-    """Replace the text between the markers ``begin`` and ``end`` of a file."""
-    text = path.read_text()
-    if begin in text and end in text:
-        head, rest = text.split(begin, 1)
-        path.write_text(head + begin + "\n".join(body) + end + rest.split(end, 1)[1])
 
 
 def main() -> None:
@@ -297,22 +246,20 @@ def main() -> None:
     beyond_md, beyond_readme = beyond_sections(args.results, list(sweeps))
     lines += beyond_md
     (args.results / "comparison.md").write_text("\n".join(lines))
-    text = args.readme.read_text()
-    replace_block(args.readme, "<!-- beyond:begin -->", "<!-- beyond:end -->",
-                  ["", "Generated by `benchmarks/results_readme.py` from `results/`; the "
-                   "paired tests in full in `results/comparison.md`.", "", *beyond_readme])
-    text = args.readme.read_text()
-    begin, end = "<!-- results:begin -->", "<!-- results:end -->"
-    if begin in text and end in text:
-        head, rest = text.split(begin, 1)
-        body = ["", "Generated by `benchmarks/results_readme.py` from `results/` (the study, "
-                "`bash benchmarks/study.sh`); per-system reports with figures in "
-                "`results/<system>/report.md`, tests and times in `results/comparison.md`.",
-                "", *readme, "In-loop seconds per run in the study (two jobs at a time) beside "
-                "the paper's Table 2 (Info on the reachers: its first 4 iterations in "
-                "parentheses, as the paper's figure):", "",
-                *time_section(sweeps)[-len(sweeps) - 2:], ""]
-        args.readme.write_text(head + begin + "\n".join(body) + end + rest.split(end, 1)[1])
+    text = replace_block(args.readme.read_text(), "<!-- beyond:begin -->",
+                         "<!-- beyond:end -->",
+                         ["", "Generated by `benchmarks/results_readme.py` from `results/`; the "
+                          "paired tests in full in `results/comparison.md`.", "",
+                          *beyond_readme])
+    body = ["", "Generated by `benchmarks/results_readme.py` from `results/` (the study, "
+            "`bash benchmarks/study.sh`); per-system reports with figures in "
+            "`results/<system>/report.md`, tests and times in `results/comparison.md`.",
+            "", *readme, "In-loop seconds per run in the study (two jobs at a time) beside "
+            "the paper's Table 2 (Info on the reachers: its first 4 iterations in "
+            "parentheses, as the paper's figure):", "",
+            *time_section(sweeps)[-len(sweeps) - 2:], ""]
+    args.readme.write_text(replace_block(text, "<!-- results:begin -->",
+                                         "<!-- results:end -->", body))
     print("\n".join(lines))
 
 

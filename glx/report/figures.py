@@ -78,7 +78,8 @@ def band_caption(band: str, seeds: list[int]) -> str:
             "sem": f"line: mean {over}; band: ± 1 standard error of the mean"}[band]
 
 
-def _style():
+def pyplot_style():
+    """matplotlib's pyplot (headless) and the rc settings of every glx figure."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -162,7 +163,7 @@ def learning_curves(groups: list[Group], family: str, dims: list[str], units: di
                     labels: dict[str, str], out: Path, opts: FigureOptions) -> list[Path]:
     """One metric against the number of samples, a panel per GP-state dimension
     (Figs. 2-13) or one panel for a scalar (Figs. 14, 15)."""
-    plt, style = _style()
+    plt, style = pyplot_style()
     what = TITLES[family][1]
     tags = [(f"{family}/{d}", d) for d in dims] if family in DIMENSION_METRICS else [(family, "")]
     ncols = min(3, len(tags))

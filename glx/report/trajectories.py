@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from glx.outputs import REACHED_WITHIN, RunDescription, RunDir
-from glx.report.figures import FONT, PANEL_H, PANEL_W, FigureOptions, _style, save
+from glx.report.figures import FONT, PANEL_H, PANEL_W, FigureOptions, pyplot_style, save
 from glx.report.sweep import Group
 from glx.report.tables import num
 
@@ -81,7 +81,7 @@ def trajectory_figure(groups: list[Group], desc: RunDescription, out: Path,
         return []
     pair = projection or tuple(desc.projection[:2]) or tuple(desc.box_names[:2])
     ix, iy = _coords(desc, pair)
-    plt, style = _style()
+    plt, style = pyplot_style()
     ncols = min(3, len(picked))
     nrows = math.ceil(len(picked) / ncols)
     lo, hi = np.asarray(desc.box_low), np.asarray(desc.box_high)
