@@ -250,13 +250,20 @@ def main() -> None:
             for method in METHODS:
                 for seed in args.seeds:
                     run_cell(args.out, system, method, seed)
-    lines = ["# Running time against the paper's Table 2", "",
-             f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/runtime.py "
-             f"--seeds {' '.join(map(str, args.seeds))}` (one run at a time; medians over "
-             "seeds; in-loop = sum of the `time` phases in `metrics.jsonl`; Info on the "
-             "reachers is compared over its first 4 iterations, as the paper's figure).",
-             "", *cell_rows(args.out, args.seeds, args.systems), "",
-             *BEFORE, "", "## Planner inner loop", "", *inner_loop()]
+    title, inner_title = "# Running time against the paper's Table 2", "## Planner inner loop"
+    if not args.skip_runs:
+        cells = [f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/runtime.py "
+                 f"--seeds {' '.join(map(str, args.seeds))}` (one run at a time; medians over "
+                 "seeds; in-loop = sum of the `time` phases in `metrics.jsonl`; Info on the "
+                 "reachers is compared over its first 4 iterations, as the paper's figure).",
+                 "", *cell_rows(args.out, args.seeds, args.systems), "", *BEFORE]
+    elif args.results.exists() and inner_title in args.results.read_text():
+        # --skip-runs keeps the cell table of the last full run
+        kept = args.results.read_text().split(inner_title, 1)[0].split(title, 1)[-1]
+        cells = kept.strip("\n").splitlines()
+    else:
+        cells = []
+    lines = [title, "", *cells, "", inner_title, "", *inner_loop()]
     scale_title = "## Scaling with N (3-link reacher)"
     if not args.skip_scale:
         lines += ["", scale_title, "", *scaling(args.scale_n), "", *BEYOND]
