@@ -70,7 +70,13 @@ def check_overrides(argv: list[str]) -> None:
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
 
-    ours = [o for o in _overrides(argv) if not o.lstrip("+~").startswith("hydra")]
+    if any(a in ("--config-path", "-cp", "--config-name", "-cn") or
+           a.startswith(("--config-path=", "--config-name=")) for a in argv):
+        return  # another primary config: Hydra itself reports what is wrong with it
+    # Hydra's own settings are not composed here, except where configs are searched for
+    ours = [o for o in _overrides(argv) if not o.lstrip("+~").startswith("hydra")
+            or o.lstrip("+~").startswith("hydra.searchpath=")]
+    ours += [f"hydra.searchpath=[file://{Path(d).resolve()}]" for d in _config_dirs(argv)]
     try:
         parsed = OverridesParser.create().parse_overrides(ours)
     except HydraException as err:
@@ -86,6 +92,12 @@ def check_overrides(argv: list[str]) -> None:
                 compose(config_name="config", overrides=overrides)
             except Exception as err:  # Hydra's and OmegaConf's composition errors
                 raise CliError(_one_line(err, overrides, compose)) from None
+
+
+def _config_dirs(argv: list[str]) -> list[str]:
+    """The folders given by ``--config-dir``/``-cd`` (searched as Hydra searches them)."""
+    dirs = [b for a, b in zip(argv, argv[1:], strict=False) if a in ("--config-dir", "-cd")]
+    return dirs + [a.split("=", 1)[1] for a in argv if a.startswith("--config-dir=")]
 
 
 def _values(override) -> list[str]:
@@ -107,7 +119,9 @@ def _one_line(err: Exception, overrides: list[str], compose) -> str:
     unknown = re.search(r"Could not override '([^']+)'", text)
     if unknown and "not in" in cause:
         key = unknown.group(1)
-        return f"{key}: no such setting{_did_you_mean(key, compose)} (+{key}=... adds a new key)"
+        others = [o for o in overrides if o.lstrip("+~").split("=", 1)[0] != key]
+        hint = _did_you_mean(key, compose(config_name="config", overrides=others))
+        return f"{key}: no such setting{hint} (+{key}=... adds a new key)"
     detail = (cause or text).splitlines()[0]
     key = re.search(r"full_key: (\S+)", cause)
     shown = next((o for o in overrides if key and o.lstrip("+~").split("=")[0] == key.group(1)),
@@ -115,12 +129,12 @@ def _one_line(err: Exception, overrides: list[str], compose) -> str:
     return f"{shown or (key.group(1) if key else 'overrides')}: {detail}"
 
 
-def _did_you_mean(key: str, compose) -> str:
+def _did_you_mean(key: str, cfg) -> str:
+    """The closest existing key beside ``key`` in ``cfg`` (composed from the other overrides)."""
     from omegaconf import OmegaConf
 
     parent, _, leaf = key.rpartition(".")
-    node = compose(config_name="config", overrides=[])
-    node = OmegaConf.select(node, parent) if parent else node
+    node = OmegaConf.select(cfg, parent) if parent else cfg
     names = list(node.keys()) if hasattr(node, "keys") else []
     close = difflib.get_close_matches(leaf, [str(n) for n in names], n=1)
     return f" (did you mean {(parent + '.') if parent else ''}{close[0]}?)" if close else ""

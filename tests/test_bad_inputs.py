@@ -22,12 +22,16 @@ BEGIN, END = "<!-- bad-inputs:begin -->", "<!-- bad-inputs:end -->"
 BAD_XML = "<mujoco><worldbody><body><joint type='hinge' foo='1'/></body></worldbody></mujoco>"
 FREE_XML = ("<mujoco><worldbody><body name='torso'><freejoint/><geom size='0.1'/></body>"
             "</worldbody><actuator/></mujoco>")
+OWN_METHOD = "defaults:\n  - iglob\n  - _self_\nM: 5\n"
 #: (what it is, the command line's arguments); ``{dir}`` is the test's directory
 INPUTS = [
     ("an unknown option", ["method=iglbo"]),
     ("an unknown option in a sweep", ["-m", "method=random,iglbo"]),
     ("an unknown key", ["sytem=dmc"]),
     ("an unknown nested key", ["model.taget=delta"]),
+    ("a misspelt setting of the chosen method", ["method=mi", "method.n_refrence=64"]),
+    ("an unknown option beside an own config folder",
+     ["--config-dir", "{dir}/conf", "method=mien"]),
     ("a value of the wrong type", ["n_iter=two"]),
     ("a non-positive count", ["n_iter=0"]),
     ("horizons that do not add up", ["method.T=5"]),
@@ -59,6 +63,8 @@ def _run(args: list[str], where: Path) -> tuple[int, list[str], list[str]]:
     work.mkdir()
     (where / "bad.xml").write_text(BAD_XML)
     (where / "free.xml").write_text(FREE_XML)
+    (where / "conf/method").mkdir(parents=True)
+    (where / "conf/method/mine.yaml").write_text(OWN_METHOD)
     args = [a.replace("{dir}", str(where)) for a in args]
     proc = subprocess.run([sys.executable, "-m", "glx", *args], cwd=work, env=ENV,
                           capture_output=True, text=True, timeout=300)
@@ -71,8 +77,8 @@ def _table(rows: list[tuple[str, list[str], str]]) -> str:
     out = ["| mistake | command | what glx says (exit status 2, nothing written) |",
            "|---|---|---|"]
     for what, args, line in rows:
-        shown = " ".join(args).replace("{dir}", "/tmp/x").replace("|", "\\|")
-        said = line.replace("/tmp/x/", "…/").replace("|", "\\|")
+        shown = " ".join(args).replace("{dir}", "DIR").replace("|", "\\|")
+        said = line.replace("DIR/", "…/").replace("|", "\\|")
         out.append(f"| {what} | `python -m glx {shown}` | `{said}` |")
     return "\n".join(out)
 
@@ -84,8 +90,7 @@ def outcomes(tmp_path_factory):
         where = tmp_path_factory.mktemp("bad")
         code, lines, left = _run(args, where)
         said = lines[-1] if lines else ""
-        out.append((what, args, code, lines, left, said.replace(str(where) + "/", "/tmp/x/")
-                    .replace(str(where), "/tmp/x")))
+        out.append((what, args, code, lines, left, said.replace(str(where), "DIR")))
     return out
 
 
@@ -95,6 +100,18 @@ def test_each_mistake_is_one_line_exit_2_and_leaves_nothing(outcomes, index):
     assert code == 2, (args, code, lines)
     assert len(lines) == 1 and lines[0].startswith("glx: error: "), lines
     assert not left, f"{args} left {left}"
+
+
+def test_an_own_config_folder_is_searched_by_the_checks(tmp_path):
+    """``--config-dir`` and ``hydra.searchpath`` add options the checks must know."""
+    from glx.cli import CliError, check_overrides
+
+    (tmp_path / "method").mkdir()
+    (tmp_path / "method/mine.yaml").write_text(OWN_METHOD)
+    check_overrides(["--config-dir", str(tmp_path), "method=mine"])
+    check_overrides([f"hydra.searchpath=[file://{tmp_path}]", "method=mine"])
+    with pytest.raises(CliError, match="method is one of .*mine"):
+        check_overrides(["--config-dir", str(tmp_path), "method=mien"])
 
 
 def test_the_readme_table_is_this_tests_output(outcomes):
