@@ -15,6 +15,7 @@ from torch.utils.tensorboard import SummaryWriter
 from torch.utils.tensorboard.summary import hparams as hparams_summaries
 
 from glx.config import flatten_config
+from glx.io import atomic_write
 from glx.outputs import METRICS, TENSORBOARD, Record, RunDir
 
 HPARAM_METRICS = ("onestep_rmse", "longterm_rmse", "exploration_ratio")
@@ -112,8 +113,8 @@ class RunLogger:
         self.records: list[Record] = []
         if keep_before is not None and self.metrics_path.exists():
             self.records = [r for r in run_dir.records() if r.iteration < keep_before]
-            self.metrics_path.write_text("".join(json.dumps(r.to_json()) + "\n"
-                                                 for r in self.records))
+            kept = "".join(json.dumps(r.to_json()) + "\n" for r in self.records)
+            atomic_write(self.metrics_path, lambda fh: fh.write(kept), mode="w")
         else:
             self.metrics_path.unlink(missing_ok=True)
         self.writer = SummaryWriter(log_dir=str(run_dir / TENSORBOARD))

@@ -108,3 +108,17 @@ def test_lm_steering_reaches_lbfgsbs_cost_on_reachable_targets(gp_steering):
                        [1].fval for target in data_states[[8, 14, 20]]]
     for lm, lb in zip(costs["lm"], costs["lbfgsb"], strict=True):
         assert lm <= lb * (1 + 1e-5), costs
+
+
+def test_a_restart_no_step_can_improve_stops_unconverged():
+    """Every trial's cost is NaN: the damping grows past its cap and the restart stops
+    early, marked not converged (it never met a tolerance)."""
+    x0 = torch.tensor([[0.5, -0.5]], dtype=D)
+
+    def residuals(x):
+        r = (x - 3.0) + torch.where(x == x0, 0.0, float("nan"))
+        return r, torch.eye(2, dtype=D).expand(len(x), 2, 2)
+
+    res = solve_bounded(residuals, x0, -5 * torch.ones(2, dtype=D), 5 * torch.ones(2, dtype=D))
+    assert int(res.iterations[0]) < 100 and torch.equal(res.x, x0)
+    assert not bool(res.converged[0])

@@ -136,3 +136,19 @@ def test_the_slurm_preset_composes():
     for option in ("cpus_per_task: 1", "array_parallelism:", "timeout_min:", "mem_gb:",
                    "OMP_NUM_THREADS=1"):
         assert option in text
+
+
+def test_times_csv_has_every_timed_column_a_group_has(small_cfg, tmp_path):
+    """A group whose records lack a run's wall time (older runs) leaves its cells empty
+    instead of dropping the column for every group, or failing, by which group is first."""
+    runs = tmp_path / "runs"
+    for n_iter in (1, 2):
+        run(small_cfg("method=random", f"n_iter={n_iter}"), output_dir=runs / f"n{n_iter}")
+    metrics = runs / "n1" / "metrics.jsonl"
+    old = [{**json.loads(line), "wall_s": None} for line in metrics.read_text().splitlines()]
+    metrics.write_text("".join(json.dumps(r) + "\n" for r in old))
+    report_main([str(runs), "--out", str(tmp_path / "report")])
+    with (tmp_path / "report" / "times.csv").open() as fh:
+        rows = {r["group"]: r for r in csv.DictReader(fh)}
+    assert rows["random (n_iter=1)"]["run_s_mean"] == ""
+    assert float(rows["random (n_iter=2)"]["run_s_mean"]) > 0

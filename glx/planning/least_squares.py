@@ -5,8 +5,8 @@ the model gives exactly (forward mode through the mean rollout). Gauss-Newton st
 on that structure converge in a few dozen iterations where L-BFGS-B, which sees
 only the gradient, takes 60-120 per restart; scipy's ``least_squares`` solves one
 problem at a time in Python, where every function call is a whole rollout, while
-here all restarts share each batched call. Measured in ``benchmarks/steering.py``
-(``benchmarks/results/steering.md``).
+here all restarts share each batched call. Measured in ``benchmarks/planning.py``
+(``benchmarks/results/planning.md``).
 
 The method (Nielsen's damping update; the active-set projection of projected
 Gauss-Newton methods for bound constraints): at ``x`` with residuals ``r``, Jacobian
@@ -123,7 +123,10 @@ def solve_bounded(residuals: Residuals, x0: Tensor, lower: Tensor, upper: Tensor
         lam[a], nu[a] = lam[a] * shrink, 2.0
         rejected = idx[~accept]
         lam[rejected], nu[rejected] = lam[rejected] * nu[rejected], nu[rejected] * 2
-        stop = flat | small | (lam[idx] > 1e16)
-        converged[idx[stop]] = True
-        running[idx[stop]] = False
+        # damping past 1e16: no step lowers the cost any more. Where the trials are finite
+        # that is the floating-point floor of a minimum (converged); where they are not,
+        # the residuals fail near x (stopped, not converged)
+        stalled = lam[idx] > 1e16
+        converged[idx[flat | small | (stalled & torch.isfinite(cost_new))]] = True
+        running[idx[flat | small | stalled]] = False
     return LeastSquaresResult(x=x, cost=cost, iterations=iterations, converged=converged)

@@ -113,11 +113,12 @@ def write_csvs(groups: list[Group], dims: list[str], out: Path) -> list[Path]:
     rows = time_rows(groups)
     with (out / "times.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
-        keys = [k for k in TIMED if k in rows[0]]
+        keys = [k for k in TIMED if any(k in t for t in rows)]  # empty where a group lacks one
         w.writerow(["group", "seeds", *(f"{k}_{s}" for k in keys for s in ("mean", "std")),
                     "peak_rss_mb"])
         for t in rows:
             w.writerow([t["group"], t["seeds"],
-                        *(x for k in keys for x in (statistics.fmean(t[k]), std(t[k]))),
+                        *(x for k in keys for x in ((statistics.fmean(t[k]), std(t[k]))
+                                                    if k in t else ("", ""))),
                         t["peak_rss_mb"]])
     return [out / "final.csv", out / "curves.csv", out / "times.csv"]
