@@ -12,7 +12,7 @@ import difflib
 import re
 from pathlib import Path
 
-from glx.outputs import HYDRA
+from glx.outputs import HYDRA_OVERRIDES
 
 #: flags after which Hydra prints or inspects instead of running: nothing to check
 INSPECTING = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version",
@@ -51,7 +51,7 @@ def resume_args(argv: list[str]) -> list[str]:
     run_dir = Path(value).expanduser()
     if not run_dir.is_dir():
         raise CliError(f"resume must be true, false, auto or a run dir, got {value!r}")
-    saved = run_dir / HYDRA / "overrides.yaml"
+    saved = run_dir / HYDRA_OVERRIDES
     if not saved.is_file():
         raise CliError(f"resume={run_dir}: no {saved.relative_to(run_dir)} there; give a run "
                        "dir made by python -m glx (from Python: glx.resume(run_dir))")

@@ -17,7 +17,7 @@ from typing import Any
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, OmegaConf
 
-from glx.outputs import CHECKPOINT, HYDRA_CONFIG
+from glx.outputs import CHECKPOINT, HYDRA, HYDRA_CONFIG
 
 
 @dataclass
@@ -51,7 +51,7 @@ class GlxConfig:
     seed: int = MISSING
     n_iter: int = MISSING
     rollout_length: int = MISSING
-    resume: Any = MISSING  # true | false | auto, checked by glx.rundir.resume_mode
+    resume: Any = MISSING  # true | false | auto, checked by glx.resuming.resume_mode
     eval_initial: bool = MISSING
     progress: bool = MISSING
     torch_threads: int | None = MISSING
@@ -83,7 +83,7 @@ def hydra_subdir(output_dir: str, resume: Any) -> str | None:
     if resume in (True, "auto") and ((out / HYDRA_CONFIG).is_file()
                                      or (out / CHECKPOINT).is_file()):
         return None
-    return ".hydra"
+    return HYDRA
 
 
 def group_options(group: str) -> list[str]:

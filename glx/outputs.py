@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import logging
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -48,6 +47,7 @@ TENSORBOARD, DATA, MODEL, CHECKPOINT = "tb", "data.npz", "model.pt", "checkpoint
 PATHS = "paths.npz"
 HYDRA = ".hydra"
 HYDRA_CONFIG = f"{HYDRA}/config.yaml"  # Hydra's copy of the launch's config
+HYDRA_OVERRIDES = f"{HYDRA}/overrides.yaml"  # the launch's command-line overrides
 #: the record families that hold one value per GP-state dimension (eqs. 20-24)
 DIMENSION_METRICS = ("onestep_rmse", "onestep_mape", "longterm_rmse", "longterm_mape")
 #: the record's one-number metrics (eqs. 25, 26)
@@ -61,7 +61,6 @@ PHASES = ("fit", "plan", "execute", "evaluate")
 REACHED_WITHIN = 0.25
 #: the record's values that measure the machine, not the run (they differ between reruns)
 MACHINE_KEYS = ("time", "wall_s", "peak_rss_mb")
-log = logging.getLogger("glx.run")
 
 
 @dataclass(frozen=True)

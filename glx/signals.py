@@ -1,4 +1,8 @@
-"""SIGINT and SIGTERM inside a run: stop after saving, never in the middle of a write."""
+"""SIGINT and SIGTERM inside a run: stop, then save what was collected.
+
+The signal may arrive during a write; glx writes every file atomically (``glx.io``),
+so an interrupted write leaves the previous version, never half a file.
+"""
 
 from __future__ import annotations
 

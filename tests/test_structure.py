@@ -77,7 +77,8 @@ def test_run_dir_file_names_have_one_home():
     from glx import outputs
 
     names = [outputs.CONFIG, outputs.DESCRIPTION, outputs.METRICS, outputs.DATA,
-             outputs.MODEL, outputs.CHECKPOINT]
+             outputs.MODEL, outputs.CHECKPOINT, outputs.PATHS, outputs.TENSORBOARD,
+             outputs.HYDRA, outputs.HYDRA_CONFIG, outputs.HYDRA_OVERRIDES, "overrides.yaml"]
     pattern = re.compile("|".join(rf"[\"']{re.escape(n)}[\"']" for n in names))
     spelled = [f"{p.relative_to(ROOT)}:{i}" for p in [*GLX.rglob("*.py"),
                                                        *(ROOT / "benchmarks").glob("*.py")]

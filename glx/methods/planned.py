@@ -98,7 +98,7 @@ class PlannedMethod(Method):
                                gen: torch.Generator, f0: Tensor | None = None,
                                score: Score | None = None
                                ) -> tuple[Tensor | None, Tensor, PlanResult]:
-        """Maximise the entropy sum along a T-step mean rollout (eqs. 11, 16, 17).
+        """Maximise ``score`` (default the entropy sum) of a T-step mean rollout (eqs. 11, 16, 17).
 
         Args:
             f0: fixed start GP state (eqs. 11, 16); ``None`` makes the start state

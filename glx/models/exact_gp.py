@@ -138,16 +138,6 @@ class ExactGPModel(DynamicsModel):
         return self.targets.target
 
     @property
-    def input_idx(self) -> Tensor:
-        """Indices of the raw inputs the GP uses, `D'` (``input_transform.kept``)."""
-        return self.input_transform.kept
-
-    @property
-    def delta_mask(self) -> Tensor:
-        """`d_f`, True where an output is learned as a difference (``targets.mask``)."""
-        return self.targets.mask
-
-    @property
     def y_scale(self) -> Tensor | None:
         """The outputs' divisors of the last fit, `d_f` (``outcome_transform.scale``)."""
         return None if self.outcome_transform is None else self.outcome_transform.scale

@@ -2,7 +2,7 @@
 
 ``k(z, z') = sf2 exp(-1/2 |(z - z') / l|^2)`` (eq. 2 without its noise term), with
 distances as GPyTorch computes them: inputs divided by the length-scales and centred,
-then the ``|a|^2 + |b|^2 - 2 a.b`` expansion, clamped at zero. Two forms:
+then the ``|a|^2 + |b|^2 - 2 a.b`` expansion, clamped at zero. Three forms:
 
 * ``se_kernel``: the training kernel ``K`` (`b x N x N`) that the fit
   (``mll.mll_and_grad``), the reference eq. 3 (``mll.log_marginal_likelihood``) and

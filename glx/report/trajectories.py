@@ -6,7 +6,7 @@ executed path of the true system (solid), the planning model's mean rollout of t
 same actions from x0 (dashed), the method's own planned informative segment where it
 has one (dotted: iGlob's eq. 17 rollout from x̄0, Glob's eq. 16 from the predicted
 x_{M+1}), the steered-to target (a cross) and the box. It reads each run's
-``paths.npz`` (``glx.outputs.Paths``); runs without one are skipped.
+``paths.npz`` (``glx.data.Paths``); runs without one are skipped.
 """
 
 from __future__ import annotations

@@ -17,10 +17,12 @@ class DoubleIntegrator(System):
 
     ``p' = p + dt v + dt^2 u / 2``, ``v' = v + dt u`` (zero-order hold), state
     ``[p, v]`` = GP state = box coordinates. Linear, so a GP of its next state is
-    accurate from few points and every state of the default box is reachable from
-    rest within 41 steps (at full force, ``v = 4.1`` and ``p = 8.4`` after 41 steps):
-    where a method on this system fails to reach its target, the method is at fault,
-    not the model or the box.
+    accurate from few points, and every state of the default box is reachable from
+    rest: at full force ``|v| = 2`` after 20 steps and ``|p| = 2`` after 20 (from
+    rest, ``p = 0.005 k^2``), most of the box within one 41-step iteration; the corners
+    ``(p, v) = (-2, +2)`` and ``(+2, -2)`` need about 60 steps (out to ``p = -/+4`` and
+    back), so two iterations. Where a method on this system fails to reach a target
+    within reach, the method is at fault, not the model or the box.
 
     Args:
         u_max: the force bound (``|u| <= u_max``); dt: the step in seconds.

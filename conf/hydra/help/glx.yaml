@@ -25,7 +25,7 @@ template: |-
 
   == Most used overrides ==
     method=sepa|info|glob|iglob|reach|mi|random  exploration method (default iglob)
-    system=cartpole|reacher2|reacher3|mjcf|dmc  true system (default cartpole)
+    system=cartpole|reacher2|reacher3|mjcf|dmc|double_integrator  true system (default cartpole)
     system.xml_path=/path/to/model.xml     with system=mjcf: your MuJoCo model
     system.task=cartpole/swingup           with system=dmc: a dm_control suite task (list: all)
     seed=3                                 D_init, restarts and torch's seed
