@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import time
@@ -40,6 +39,7 @@ def one(system: str, model: str, n: int) -> dict:
     import glx
     from glx.build import build
     from glx.run import thread_limits
+    from glx.runlog import peak_rss_mb
 
     with thread_limits(1):
         cfg = glx.compose([*system_overrides(system), "method=iglob", *MODELS[model]])
@@ -62,7 +62,7 @@ def one(system: str, model: str, n: int) -> dict:
         plan_s = time.perf_counter() - t
     return {"system": system, "model": model, "n": n, "fit_s": fit_s, "plan_s": plan_s,
             "total_s": fit_s + plan_s, "fit_iterations": report["iterations"],
-            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+            "peak_rss_mb": peak_rss_mb()}
 
 
 def table(rows: list[dict], system: str) -> list[str]:

@@ -43,8 +43,10 @@ def resume_args(argv: list[str]) -> list[str]:
     plus the other arguments given, ``resume=true`` and ``hydra.run.dir=<run dir>``."""
     from omegaconf import OmegaConf
 
+    from glx.resuming import RESUME_MODES
+
     found = [a for a in argv if a.startswith("resume=")
-             and a.split("=", 1)[1] not in ("true", "false", "auto", "True", "False")]
+             and a.split("=", 1)[1].lower() not in RESUME_MODES]
     if not found:
         return argv
     value = found[-1].split("=", 1)[1]

@@ -259,7 +259,7 @@ class RunDir:
             records = self.records()
         except ValueError:
             return False
-        return bool(records) and records[-1].iteration >= self.n_iter() > 0
+        return reached_the_end(records, self.n_iter())
 
     def has_run(self) -> bool:
         """Whether the dir holds anything a run wrote (not only a refused launch's files)."""
@@ -284,6 +284,12 @@ class RunDir:
         while parent != top and top in parent.parents and not any(parent.iterdir()):
             parent.rmdir()
             parent = parent.parent
+
+
+def reached_the_end(records: list[Record], n_iter: int) -> bool:
+    """Whether ``records`` hold the record of the last of ``n_iter`` iterations: the one
+    test of a complete run (``RunDir.is_complete``, the report's jobs)."""
+    return bool(records) and records[-1].iteration >= n_iter > 0
 
 
 def is_complete(run_dir: str | Path) -> bool:

@@ -18,11 +18,15 @@ RUN_IDENTITY = ("system", "model", "method", "planner", "evaluation", "seed",
                 "rollout_length")
 
 
+#: the modes of ``resume``, as spelled on the command line (else it names a run dir there)
+RESUME_MODES = ("true", "false", "auto")
+
+
 def resume_mode(value: Any) -> bool | str:
     """``resume`` as ``True``, ``False`` or ``"auto"``, or a ``UsageError`` naming the value."""
     if isinstance(value, bool) or value == "auto":
         return value
-    raise UsageError(f"resume must be true, false or auto, got {value!r}")
+    raise UsageError(f"resume must be {', '.join(RESUME_MODES)}, got {value!r}")
 
 
 def config_diff(saved: DictConfig, cfg: DictConfig,

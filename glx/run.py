@@ -195,20 +195,25 @@ class _Loop(NamedTuple):
         s, d = self.system, self.data
         return fit_record(self.model.fit(s.features(d.x), d.u, s.features(d.x_next)), s)
 
-    def _diagnose(self, i: int, proposal: Proposal, predicted: Tensor,
-                  states: Tensor) -> dict[str, Any]:
+    def _diagnose(self, proposal: Proposal, predicted: Tensor, states: Tensor) -> dict[str, Any]:
         """Where the plan said the system would go and where it went: the records'
-        ``segment_*`` and ``target_*`` keys, and iteration ``i``'s row of ``paths.npz``."""
-        system, model = self.system, self.model
+        ``segment_*`` and ``target_*`` keys."""
         info: dict[str, Any] = {}
         if proposal.segment_start is not None:
-            info.update(segment_info(system, model, proposal.segment_start, predicted, states))
+            info.update(segment_info(self.system, self.model, proposal.segment_start,
+                                     predicted, states))
         if proposal.target is not None:
-            info.update(target_info(system, model, proposal.target, states))
+            info.update(target_info(self.system, self.model, proposal.target, states))
+        return info
+
+    def _record_paths(self, i: int, proposal: Proposal, predicted: Tensor,
+                      states: Tensor) -> None:
+        """Iteration ``i``'s row of ``paths.npz``: executed, predicted and planned paths
+        and the target, in box coordinates (NaN where the method has none)."""
+        system, paths = self.system, self.paths
         nan = torch.full((1, len(system.box_names)), float("nan"), dtype=DTYPE)
         planned = (nan if proposal.planned is None
                    else system.box_of_features(proposal.planned.detach()))
-        paths = self.paths
         paths.iteration.append(i)
         paths.segment_start.append(-1 if proposal.segment_start is None
                                    else proposal.segment_start)
@@ -218,7 +223,6 @@ class _Loop(NamedTuple):
         paths.target.append((nan[0] if proposal.target is None
                              else system.to_box(proposal.target.detach())).numpy())
         paths.save(self.out / PATHS)
-        return info
 
     def iterate(self, start: int, fresh: bool) -> None:
         """Iterations ``start..n_iter``: propose, execute, append, refit, evaluate, save."""
@@ -248,7 +252,8 @@ class _Loop(NamedTuple):
             predicted, plan["entropy_planned"] = predicted_path(model, f0, actions)
             states, actions, execute = finite_prefix(states, actions)
             entropy = entropy_sum(model, system.features(states), actions)  # eq. 26
-            plan.update(self._diagnose(i, proposal, predicted, states))
+            plan.update(self._diagnose(proposal, predicted, states))
+            self._record_paths(i, proposal, predicted, states)
             data.append(states, actions, i)
             data.save(self.out / DATA)  # collected data survive a failure below
             with phase_timer(times, "fit"):

@@ -7,10 +7,12 @@ import torch
 from hydra.utils import instantiate
 
 from glx.build import build
+from glx.methods.catalog import method_names
 from glx.planning.base import Planner
 from glx.systems.base import System
 
-METHODS = ["random", "sepa", "info", "glob", "iglob"]
+METHODS = method_names()  # every option of conf/method/
+STEERING = ("sepa", "glob", "iglob")  # the methods that steer towards a target
 
 
 def _fitted(small_cfg, method: str, *extra: str):
@@ -37,8 +39,10 @@ def test_method_returns_the_per_iteration_actions_within_bounds(small_cfg, metho
     assert meth.rollout_length == int(cfg.rollout_length)
     assert bool((proposal.actions >= system.u_min).all())
     assert bool((proposal.actions <= system.u_max).all())
-    if method in ("sepa", "glob", "iglob"):
-        assert proposal.target is not None and _inside_box(system, proposal.target)
+    if method in STEERING:
+        assert proposal.target is not None
+    if proposal.target is not None:
+        assert _inside_box(system, proposal.target)
     assert all(isinstance(v, float | list) for v in proposal.info.values())
     for key, value in proposal.info.items():
         if key.endswith("/fvals"):  # steering is a sum of squares: the LM solver's starts

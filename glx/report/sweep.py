@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from glx.config import flatten_config
-from glx.outputs import CONFIG, HYDRA, Record, RunDescription, RunDir
+from glx.outputs import CONFIG, HYDRA, Record, RunDescription, RunDir, reached_the_end
 
 # settings that never split a group: the seed is what a group averages over; the
 # rest change how a run is executed, not what it computes
@@ -157,7 +157,7 @@ def job(run_dir: str | Path) -> Job:
     except ValueError:  # a line cut short by a kill
         records = []
     n_iter = int(config.get("n_iter", 0))
-    if records and records[-1].iteration >= n_iter:
+    if reached_the_end(records, n_iter):
         return Job(run.path, config, description, records, "complete")
     if description is not None and description.status in ("failed", "refused"):
         return Job(run.path, config, description, records, "failed", description.message)
