@@ -47,10 +47,22 @@ def test_run_writes_every_output(small_cfg, tmp_path, method):
     assert list((tmp_path / "tb").glob("events.out.tfevents.*"))
     model = DynamicsModel.load(tmp_path / "model.pt")
     assert model.n_train == 24
+    # paths.npz: one row per iteration, the executed path being data.npz's rollout
+    paths = np.load(tmp_path / "paths.npz")
+    assert paths["iteration"].tolist() == [1, 2]
+    assert paths["executed"].shape == (2, 9, 4) == paths["predicted"].shape
+    for row, it in enumerate((1, 2)):
+        xs = data["x"][data["iteration"] == it]
+        assert np.allclose(paths["executed"][row, :8], xs)  # cart-pole: box = state
+        assert np.allclose(paths["predicted"][row, 0], xs[0])  # the model's rollout from x0
     if method == "iglob":
         plan = lines[-1]["plan"]
         assert {"target", "target_on_boundary", "target_closest_distance",
                 "entropy_planned", "steer/fval", "trajectory/iterations"} <= set(plan)
+        assert np.allclose(paths["target"][-1], list(plan["target"].values()))
+        assert (paths["segment_start"] >= 0).all() and np.isfinite(paths["planned"]).any()
+    else:
+        assert np.isnan(paths["target"]).all() and (paths["segment_start"] == -1).all()
 
 
 def test_initial_data_are_shared_across_methods(small_cfg, tmp_path):
