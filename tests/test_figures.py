@@ -60,6 +60,14 @@ def test_pdf_svg_and_png_at_a_dpi(sweep, tmp_path):
         for fmt in ("png", "pdf", "svg"):
             assert (out / f"{stem}.{fmt}") in written and (out / f"{stem}.{fmt}").stat().st_size
     assert (out / "onestep_rmse.pdf").read_bytes()[:4] == b"%PDF"
+    from PIL import Image
+
+    with Image.open(out / "onestep_rmse.png") as png:
+        assert round(png.info["dpi"][0]) == 120
+        width = png.size[0]
+    write_report(load_sweep(sweep), tmp_path / "twice", FigureOptions(dpi=240))
+    with Image.open(tmp_path / "twice" / "onestep_rmse.png") as png:
+        assert png.size[0] == pytest.approx(2 * width, rel=0.02)  # the same figure, twice the dots
     assert b"<svg" in (out / "onestep_rmse.svg").read_bytes()[:500]
     with pytest.raises(ValueError, match="figure formats"):
         FigureOptions(formats=("jpg",))

@@ -48,16 +48,10 @@ def test_help_is_glx_own(tmp_path):
     assert not list(tmp_path.iterdir())  # --help writes nothing
 
 
-def test_models_import_no_system_and_start_up_needs_no_gpytorch():
-    """Models know no ``System`` (building does); gpytorch and botorch, slow to import,
-    wait until a fit needs them (``model.fitter=botorch`` or the first L-BFGS-B run)."""
-    import ast
-
-    for path in (ROOT / "glx" / "models").glob("*.py"):
-        for node in ast.walk(ast.parse(path.read_text())):
-            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
-                     [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
-            assert not [n for n in names if n.startswith("glx.systems")], path.name
+def test_start_up_needs_no_gpytorch():
+    """gpytorch and botorch, slow to import, wait until a fit needs them
+    (``model.fitter=botorch`` or the first L-BFGS-B run). That models import no system
+    is ``test_structure.test_imports_only_go_down``'s."""
     code = ("import sys, glx.models, glx.build, glx.run; "
             "print(sorted(m for m in ('gpytorch', 'botorch') if m in sys.modules))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
