@@ -29,10 +29,10 @@ evaluation:
 
 hydra:
   run:
-    dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${hydra:runtime.choices.method}_${glx_safe:${system_name}}_seed${seed}
+    dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${glx_run_name:${hydra:runtime.choices.method},${system_name},${seed}}
   sweep:
     dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
-    subdir: ${hydra.job.num}_${hydra:runtime.choices.method}_${glx_safe:${system_name}}_seed${seed}
+    subdir: ${hydra.job.num}_${glx_run_name:${hydra:runtime.choices.method},${system_name},${seed}}
   job:
     chdir: false
   # a resumed launch keeps the .hydra/ files of the launch that started the run

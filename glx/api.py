@@ -77,11 +77,11 @@ def default_run_dir(cfg: DictConfig) -> Path:
     the command line names a run dir (``conf/config.yaml``)."""
     from hydra.utils import get_class
 
-    from glx.config import safe_name
+    from glx.config import run_name
 
     label = get_class(cfg.method._target_).label
     stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
-    return Path("outputs/runs") / f"{stamp}_{label}_{safe_name(cfg.system_name)}_seed{cfg.seed}"
+    return Path("outputs/runs") / f"{stamp}_{run_name(label, cfg.system_name, cfg.seed)}"
 
 
 def _finished(run_dir: Path) -> Run:

@@ -109,6 +109,12 @@ def safe_name(text: Any) -> str:
     return re.sub(r"[^A-Za-z0-9._+-]+", "-", str(text)).strip("-") or "run"
 
 
+def run_name(method: str, system_name: Any, seed: Any) -> str:
+    """``<method>_<system>_seed<k>``, how a run dir is named after its time stamp (or, in a
+    sweep, its job number): ``conf/config.yaml`` and ``glx.api`` both name it so."""
+    return f"{method}_{safe_name(system_name)}_seed{seed}"
+
+
 def register() -> None:
     """Register the schema as ``glx_schema`` and glx's resolvers (used by ``conf/``)."""
     ConfigStore.instance().store(name="glx_schema", node=GlxConfig)
@@ -116,3 +122,4 @@ def register() -> None:
     OmegaConf.register_new_resolver("glx_stem", lambda path: Path(str(path)).stem,
                                     replace=True)
     OmegaConf.register_new_resolver("glx_safe", safe_name, replace=True)
+    OmegaConf.register_new_resolver("glx_run_name", run_name, replace=True)

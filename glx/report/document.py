@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from glx.config import flatten_config
+from glx.config import flatten_config, safe_name
 from glx.outputs import DIMENSION_METRICS, SCALAR_METRICS
 from glx.report.figures import FigureOptions, captions, write_figures
 from glx.report.sweep import DERIVED, Group, Sweep
@@ -99,8 +99,7 @@ def system_report(sweep: Sweep, system: str, opts: FigureOptions,
 
 def system_dir(sweep: Sweep, out: str | Path, system: str) -> Path:
     """Where ``write_report`` puts one system's files: ``out``, or ``out/<system>``."""
-    name = system.replace("/", "_").replace(":", "_")
-    return Path(out) / name if len(sweep.groups) > 1 else Path(out)
+    return Path(out) / safe_name(system) if len(sweep.groups) > 1 else Path(out)
 
 
 def _summary(sweep: Sweep, system: str) -> dict[str, Any]:
