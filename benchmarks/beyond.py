@@ -12,6 +12,7 @@ from pathlib import Path
 from scoring import (
     ABLATIONS,
     ALPHA,
+    ERROR_COLUMNS,
     FAMILIES,
     PAPER,
     SYSTEMS,
@@ -52,7 +53,7 @@ def table(groups: dict[str, Group], base: dict[str, dict[str, float]], methods: 
     t = {"one-step": group_scores(groups, "onestep_rmse", base["onestep_rmse"]),
          "long-term": group_scores(groups, "longterm_rmse", base["longterm_rmse"]),
          "exploration": exploration(groups)}
-    rows = ["| method | seeds | one-step score | long-term score | exploration ratio |",
+    rows = [f"| method | seeds | {ERROR_COLUMNS} | exploration ratio |",
             "|---|---|---|---|---|"]
     rows += [f"| {m} | {len(t['one-step'][m])} | {cell(t['one-step'][m])} | "
              f"{cell(t['long-term'][m])} | {cell(t['exploration'][m])} |"
@@ -114,7 +115,7 @@ def system_part(results: Path, system: str
     test_rows, res = tests(t, new, [m for m in ("random", *PAPER) if m in groups])
     md = [f"## {SYSTEMS.get(system, system)} ({system})", "", *rows, "",
           "Each new method against each of the others:", "", *test_rows, ""]
-    readme = [f"**{SYSTEMS.get(system, system)}**, one-step score best first: "
+    readme = [f"**{SYSTEMS.get(system, system)}**, one-step error ÷ random best first: "
               f"{_best(t['one-step'], order)}; long-term: {_best(t['long-term'], order)}.",
               "", *rows, ""]
     for name, setting in ABLATIONS.items():
@@ -153,7 +154,7 @@ def beyond_sections(results: Path, systems: list[str]) -> tuple[list[str], list[
         return [], ["The study of the new methods has not run yet (`METHODS=\"reach mi\" "
                     "bash benchmarks/study.sh`)."]
     verdict = ["Does one method beat each of Sepa, Info, Glob and iGlob on the one-step and "
-               f"the long-term score on every system (one-sided paired Wilcoxon, p < {ALPHA})?",
+               f"the long-term error on every system (one-sided paired Wilcoxon, p < {ALPHA})?",
                "",
                *aim([m for m in NEW if any((m, "sepa", "one-step") in r
                                            for r in all_tests.values())], all_tests), ""]

@@ -20,7 +20,7 @@ import sys
 import time
 from pathlib import Path
 
-from scoring import ABLATIONS, PAPER, baseline, cell, scores
+from scoring import ABLATIONS, ERROR_COLUMNS, PAPER, baseline, cell, scores
 
 import glx
 from glx.outputs import RunDir, is_complete
@@ -89,7 +89,7 @@ def section(out: Path, system: str, seeds: list[int], names: list[str]) -> list[
     long = variant_scores(out, system, seeds, "longterm_rmse", names)
     if not one:
         return [f"## {system}: no complete random runs yet", ""]
-    rows = [f"## {system}", "", "| variant | seeds | one-step score | long-term score | beats "
+    rows = [f"## {system}", "", f"| variant | seeds | {ERROR_COLUMNS} | beats "
             "the best of the paper's four on seeds (one-step / long-term) |",
             "|---|---|---|---|---|"]
     for name in names:

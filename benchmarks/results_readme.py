@@ -24,7 +24,7 @@ from beyond import beyond_sections
 from readme_blocks import replace_block
 from runtime import TABLE_2  # the paper's Table 2 (benchmarks/runtime.py)
 from scipy.stats import spearmanr
-from scoring import ALPHA, PAPER, SYSTEMS, cell, group_scores, paired, verdict
+from scoring import ALPHA, ERROR_COLUMNS, PAPER, SYSTEMS, cell, group_scores, paired, verdict
 
 from glx.methods.catalog import method_names
 from glx.report import Group, in_loop_seconds, load_sweep
@@ -103,14 +103,14 @@ def system_section(system: str, groups: list[Group], n_iter: int) -> tuple[list[
     k = min(len(v) for v in one.values())
     lines = [f"## {SYSTEMS.get(system, system)} ({system}, {n_iter} iterations, {k} seeds)", "",
              f"Paper (§V): {CLAIMS[system]['text']}; exploration ratios track accuracy.", "",
-             "| method | one-step score | long-term score | exploration ratio |",
+             f"| method | {ERROR_COLUMNS} | exploration ratio |",
              "|---|---|---|---|"]
     lines += [f"| {m} | {cell(one[m])} | {cell(long[m])} | {cell(expl[m])} |" for m in methods]
     lines += ["", "Score: mean over dimensions of final RMSE / random's mean final RMSE "
               "(lower is better); mean ± std over seeds.", "",
               "Columns: *seeds* both methods have; *better wins*: seeds where the claimed "
               "better method is better; *better by*: the median over seeds of how much it is "
-              "better, positive where the claim holds (for scores: the other's score minus "
+              "better, positive where the claim holds (for errors ÷ random: the other's minus "
               "its own; for the exploration ratio: its own minus the other's); one-sided "
               "Wilcoxon p of the claim and of its opposite.", "",
               "| claim | measure | seeds | better wins | better by (median) | p (Wilcoxon, "
@@ -132,7 +132,7 @@ def system_section(system: str, groups: list[Group], n_iter: int) -> tuple[list[
     means = {m: statistics.fmean(one[m].values()) for m in methods}
     rho = spearmanr([means[m] for m in methods],
                     [statistics.fmean(expl[m].values()) for m in methods]).statistic
-    lines += ["", f"Exploration ratio vs one-step score over the {len(methods)} methods: "
+    lines += ["", f"Exploration ratio vs one-step error ÷ random over the {len(methods)} methods: "
               f"Spearman ρ = {rho:.2f} (the paper's claim predicts a negative ρ: more "
               "exploration, lower error).", ""]
     targets = target_stats(groups)
@@ -158,8 +158,9 @@ def system_section(system: str, groups: list[Group], n_iter: int) -> tuple[list[
                   "median restart does.", ""]
     order = " < ".join(sorted(methods, key=means.get))
     readme = [f"**{SYSTEMS.get(system, system)}** ({k} seeds, {n_iter} iterations; "
-              f"paper: {CLAIMS[system]['text']}). One-step score, best first: {order}.", "",
-              "| method | one-step score | long-term score | exploration ratio |",
+              f"paper: {CLAIMS[system]['text']}). One-step error ÷ random, best first: "
+              f"{order}.", "",
+              f"| method | {ERROR_COLUMNS} | exploration ratio |",
               "|---|---|---|---|",
               *(f"| {m} | {cell(one[m])} | {cell(long[m])} | {cell(expl[m])} |" for m in methods),
               "", f"Paired tests over seeds (one-step / long-term / exploration ratio; yes: "

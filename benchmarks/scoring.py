@@ -1,9 +1,11 @@
 """The study's scores and paired tests: one home for the benchmarks that compare methods
 (results_readme.py, beyond.py, method_design.py).
 
-Score of a run: the mean over GP-state dimensions of its final RMSE divided by the
-mean final RMSE of random actions on that dimension (1 = as good as random actions;
-lower is better), for one-step (eq. 20) and long-term (eq. 23) prediction. The
+A run's error ÷ random (its "score" in these benchmarks' code): the mean over GP-state
+dimensions of its final RMSE divided by the mean final RMSE of random actions on that
+dimension (1 = as good as random actions; lower is better), for one-step (eq. 20) and
+long-term (eq. 23) prediction. Not the record's ``onestep_score``/``longterm_score``,
+which divide by the spread of the evaluation's true values and need no random runs. The
 dimensions are put on one scale this way because their units differ. Runs with
 another model setting (an ablation) are divided by the default model's random runs,
 so that every table is on one scale.
@@ -26,6 +28,8 @@ from scipy.stats import wilcoxon
 from glx.report import Group
 from glx.report.tables import mean_std_cell
 
+#: the table columns of a run's error ÷ random (one-step, long-term)
+ERROR_COLUMNS = "one-step error ÷ random | long-term error ÷ random"
 #: the study's systems and their names in tables
 SYSTEMS = {"cartpole": "cart-pole", "reacher2": "modified Reacher-v2",
            "reacher3": "3-link reacher"}
