@@ -9,7 +9,7 @@ import torch
 from torch import Tensor
 
 from glx.models.base import DynamicsModel
-from glx.models.fitting import FitOutcome, FitStatus, fit_report, fit_with_fallback
+from glx.models.fitting import FitOutcome, FitStatus, Hyper, fit_report, fit_with_fallback
 from glx.models.mll import maximise_mll
 from glx.models.predictor import CovariancePoints, ExactPredictor
 from glx.models.transforms import BoundsInputTransform, RmsOutcomeTransform, Targets
@@ -17,7 +17,6 @@ from glx.types import DTYPE
 
 FITTERS = ("batched", "botorch")
 #: ``(lengthscale m x D, outputscale m, noise m)`` in the GP's scaled units
-Hyper = tuple[Tensor, Tensor, Tensor]
 
 
 class ExactGPModel(DynamicsModel):
@@ -204,15 +203,14 @@ class ExactGPModel(DynamicsModel):
     def _fit_batched(self, z: Tensor, ys: Tensor, initial: Hyper,
                      previous: Hyper | None) -> tuple[Hyper, FitOutcome]:
         m, d = ys.shape[0], z.shape[-1]
-        pack = lambda h: torch.cat([h[0], h[1][:, None], h[2][:, None]], -1)  # noqa: E731
+        pack = self._packed
         warm_only = (previous is not None and self.fit_warm_above is not None
                      and len(z) > self.fit_warm_above)
         if warm_only:  # past this size a fresh start has not paid (benchmarks/fit_starts.py)
             starts = [pack(previous)]
         else:
             starts = [pack(initial)] + ([pack(previous)] if previous is not None else [])
-        bounds = torch.tensor([self.lengthscale_bounds] * d + [self.outputscale_bounds,
-                                                              self.noise_bounds], dtype=DTYPE)
+        bounds = self._packed_bounds(d)
         # random starts, log-uniform in the inner part of the bounds (wide enough for
         # the long-length-scale, large-signal optima a start at 1 can miss: on 20
         # cart-pole data sets of 205 points, a range up to 10 left one fit 3.5e-4
@@ -234,10 +232,26 @@ class ExactGPModel(DynamicsModel):
                              max(res.iterations), {"best_start": best})
         return (res.lengthscale, res.outputscale, res.noise), outcome
 
+    @staticmethod
+    def _packed(hyper: Hyper) -> Tensor:
+        """Hyperparameters as one row per output, ``[lengthscales, outputscale, noise]``."""
+        return torch.cat([hyper[0], hyper[1][:, None], hyper[2][:, None]], -1)
+
+    def _packed_bounds(self, d: int) -> Tensor:
+        """``(low, high)`` per entry of a ``_packed`` row with ``d`` length-scales."""
+        return torch.tensor([self.lengthscale_bounds] * d + [self.outputscale_bounds,
+                                                            self.noise_bounds], dtype=DTYPE)
+
+    def gp_targets(self) -> Tensor:
+        """The training targets as the GP sees them (next state or change, divided by the
+        outputs' RMS), `m x N`."""
+        f, _, f_next = self._data
+        return self.outcome_transform(self.targets.to_targets(f, f_next)).T
+
     def _set_hyperparameters(self, lengthscale: Tensor, outputscale: Tensor,
                              noise: Tensor) -> None:
-        f, u, f_next = self._data
-        y = self.outcome_transform(self.targets.to_targets(f, f_next)).T
+        f, u, _ = self._data
+        y = self.gp_targets()
         self.lengthscale, self.outputscale, self.noise = lengthscale, outputscale, noise
         # The predictor takes raw (f, u): the [-1, 1] scaling and the dropped inputs
         # (infinite length-scale) are folded into its factors.

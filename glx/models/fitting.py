@@ -26,6 +26,8 @@ log = logging.getLogger(__name__)
 
 #: the model's hyperparameters, in whatever form the model keeps them
 H = TypeVar("H")
+#: a GP's ``(lengthscale m x D, outputscale m, noise m)``, in its scaled units
+Hyper = tuple[torch.Tensor, torch.Tensor, torch.Tensor]
 
 
 class FitStatus(StrEnum):

@@ -31,7 +31,7 @@ from gpytorch.means import ZeroMean
 from gpytorch.mlls import ExactMarginalLogLikelihood
 from torch import Tensor
 
-from glx.models.fitting import FitOutcome, FitStatus
+from glx.models.fitting import FitOutcome, FitStatus, Hyper
 from glx.types import DTYPE
 
 if TYPE_CHECKING:
@@ -39,8 +39,6 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-#: ``(lengthscale m x D, outputscale m, noise m)`` in the GP's scaled units
-Hyper = tuple[Tensor, Tensor, Tensor]
 #: ``(lengthscale, outputscale, noise)`` bounds, ``(low, high)`` each
 Bounds = tuple[Sequence[float], Sequence[float], Sequence[float]]
 
@@ -111,7 +109,7 @@ def gp_data(model: ExactGPModel) -> tuple[Tensor, Tensor]:
     """A fitted model's training data as its GP sees them: inputs `N x D'`, targets `m x N`."""
     f, u, f_next = model.train_data
     z = model.input_transform(torch.cat([f, u], dim=-1))
-    ys = model.outcome_transform(model.targets.to_targets(f, f_next)).T.contiguous()
+    ys = model.gp_targets().contiguous()
     return z, ys
 
 

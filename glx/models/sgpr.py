@@ -32,12 +32,11 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from glx.models.exact_gp import ExactGPModel, Hyper
-from glx.models.fitting import FitOutcome, FitStatus
+from glx.models.exact_gp import ExactGPModel
+from glx.models.fitting import FitOutcome, FitStatus, Hyper
 from glx.models.kernels import centre, se_cross_kernel, se_kernel
 from glx.models.predictor import ExactPredictor
 from glx.optim import minimize_batched
-from glx.types import DTYPE
 
 #: relative jitters on K_ZZ's diagonal, tried in turn where its Cholesky factor fails
 #: (inducing points are training points: distinct, but close ones make K_ZZ near
@@ -156,16 +155,14 @@ class SparseGPModel(ExactGPModel):
         m, d = ys.shape[0], z.shape[-1]
         select = previous if previous is not None else initial
         inducing = greedy_inducing(z, *select[:2], self.n_inducing)
-        pack = lambda h: torch.cat([h[0], h[1][:, None], h[2][:, None]], -1)  # noqa: E731
+        pack = self._packed
         # labelled as the exact GP's best_start: 0 the initial values, 1 the previous fit
         labels, starts = [0], [pack(initial)]
         if previous is not None:
             warm_only = self.fit_warm_above is not None and len(z) > self.fit_warm_above
             labels, starts = ([1], [pack(previous)]) if warm_only or self.fit_starts < 2 \
                 else ([0, 1], [pack(initial), pack(previous)])
-        bounds = torch.tensor([self.lengthscale_bounds] * d + [self.outputscale_bounds,
-                                                              self.noise_bounds], dtype=DTYPE)
-        log_bounds = bounds.log()
+        log_bounds = self._packed_bounds(d).log()
         s = len(starts)
         theta0 = torch.stack(starts, 1).log().clamp(log_bounds[:, 0], log_bounds[:, 1])
         rows_y, rows_z = ys.repeat_interleave(s, 0), inducing.repeat_interleave(s, 0)
@@ -199,14 +196,14 @@ class SparseGPModel(ExactGPModel):
 
     def _set_hyperparameters(self, lengthscale: Tensor, outputscale: Tensor,
                              noise: Tensor) -> None:
-        f, u, f_next = self._data
+        f, u, _ = self._data
         z = self.input_transform(torch.cat([f, u], -1))
         if self._pending_inducing is not None:
             self.inducing, self._pending_inducing = self._pending_inducing, None
         if self.inducing is None or self.inducing.shape[0] != len(outputscale) or \
                 int(self.inducing.max()) >= len(z):  # a fallback's hyperparameters
             self.inducing = greedy_inducing(z, lengthscale, outputscale, self.n_inducing)
-        y = self.outcome_transform(self.targets.to_targets(f, f_next)).T
+        y = self.gp_targets()
         self.lengthscale, self.outputscale, self.noise = lengthscale, outputscale, noise
         self.predictor = sparse_predictor(
             torch.cat([f, u], -1), y, self.inducing, self.input_transform.full_lengthscale(
