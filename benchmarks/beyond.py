@@ -14,6 +14,7 @@ from scoring import (
     ALPHA,
     ERROR_COLUMNS,
     FAMILIES,
+    NEW,
     PAPER,
     SYSTEMS,
     baseline,
@@ -25,9 +26,8 @@ from scoring import (
 
 from glx.report import Group, load_sweep
 
-NEW = ("reach", "mi")
 #: comparison.md's words on this part
-EXPLAINED = ("Scores as in the study's comparison above, on the default model's scale: "
+EXPLAINED = ("Errors ÷ random as in the study's comparison above, on the default model's scale: "
              "the mean over GP-state dimensions of the final RMSE divided by random "
              "actions' mean final RMSE with the default model (1 = random actions with the "
              "paper's model). Paired tests: one-sided Wilcoxon signed-rank over the seeds "

@@ -25,6 +25,7 @@ from typing import NamedTuple
 
 from scipy.stats import wilcoxon
 
+from glx.methods.catalog import new_methods, paper_methods
 from glx.report import Group
 from glx.report.tables import mean_std_cell
 
@@ -33,8 +34,8 @@ ERROR_COLUMNS = "one-step error ÷ random | long-term error ÷ random"
 #: the study's systems and their names in tables
 SYSTEMS = {"cartpole": "cart-pole", "reacher2": "modified Reacher-v2",
            "reacher3": "3-link reacher"}
-#: the paper's four methods (its Table 2), beside the random baseline
-PAPER = ("sepa", "info", "glob", "iglob")
+#: the paper's four methods (its Table 2), beside the random baseline; and the new ones
+PAPER, NEW = tuple(paper_methods()), tuple(new_methods())
 #: the ablations of the study: the runs dir's suffix and the model setting
 ABLATIONS = {"delta": "model.target=delta", "drop": "model.drop_invariant=true"}
 #: the test level of every "yes" in the study's tables

@@ -110,3 +110,13 @@ def test_the_method_list_comes_from_conf():
         cls = method_class(n)
         assert cls.label == n and cls.family in ("baseline", "separate", "information",
                                                  "global-local")
+
+
+def test_the_paper_s_methods_are_marked_by_their_classes():
+    """Tables and the study tell the paper's methods from new ones by ``Method.in_paper``."""
+    from glx.methods.catalog import method_class, method_names, new_methods, paper_methods
+
+    assert paper_methods() == ["sepa", "info", "glob", "iglob"]  # the paper's order
+    assert set(new_methods()) == {n for n in method_names()
+                                  if n not in paper_methods() and n != "random"}
+    assert method_class("random").family == "baseline" and not method_class("random").in_paper

@@ -62,8 +62,9 @@ class Method(ABC):
     **What it is.** Class attributes name it: ``label`` (its ``conf/method/`` file's
     name, used in logs and reports), ``family`` (``baseline``, ``separate`` —
     search, then steer —, ``information`` — an informative trajectory from x0 — or
-    ``global-local``) and ``order`` (its place in tables: the baseline first, then
-    the paper's methods in the paper's order, then those beyond the paper).
+    ``global-local``), ``order`` (its place in tables: the baseline first, then
+    the paper's methods in the paper's order, then those beyond the paper) and
+    ``in_paper`` (one of the paper's four methods; a new method is not).
 
     **What it does.** ``propose`` gets the model fitted on all data so far and
     returns exactly ``rollout_length`` actions within the system's bounds, to be
@@ -75,6 +76,7 @@ class Method(ABC):
     label: ClassVar[str]
     family: ClassVar[str]
     order: ClassVar[int]
+    in_paper: ClassVar[bool] = False
 
     @property
     @abstractmethod

@@ -25,5 +25,16 @@ def method_names() -> list[str]:
     return sorted(group_options("method"), key=lambda n: (method_class(n).order, n))
 
 
+def paper_methods() -> list[str]:
+    """The paper's methods (Sepa, Info, Glob, iGlob), in ``method_names`` order."""
+    return [n for n in method_names() if method_class(n).in_paper]
+
+
+def new_methods() -> list[str]:
+    """The planned methods beyond the paper, in ``method_names`` order."""
+    return [n for n in method_names()
+            if not method_class(n).in_paper and method_class(n).family != "baseline"]
+
+
 if __name__ == "__main__":  # python -m glx.methods.catalog: the list for shell scripts
     print(",".join(method_names()))

@@ -18,6 +18,7 @@ class Glob(GlobalLocalMethod):
     """
 
     label, family, order = "glob", "global-local", 3
+    in_paper = True
 
     @property
     def rollout_length(self) -> int:

@@ -18,6 +18,7 @@ class IGlob(GlobalLocalMethod):
     """
 
     label, family, order = "iglob", "global-local", 4
+    in_paper = True
 
     @property
     def rollout_length(self) -> int:

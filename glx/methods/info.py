@@ -21,6 +21,7 @@ class Info(PlannedMethod):
     """
 
     label, family, order = "info", "information", 2
+    in_paper = True
 
     def __init__(self, *, T: int, planner: Planner, objective: str = "entropy_sum") -> None:
         super().__init__(planner=planner)

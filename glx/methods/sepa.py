@@ -18,6 +18,7 @@ class Sepa(PlannedMethod):
     """
 
     label, family, order = "sepa", "separate", 1
+    in_paper = True
 
     def __init__(self, *, M: int, planner: Planner, Q: Weight = 1.0, R: Weight = 0.01,
                  Q_T: Weight = 10.0) -> None:
