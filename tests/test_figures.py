@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 
 import matplotlib
+import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
@@ -135,3 +136,28 @@ def test_labels_and_report_leave_out_derived_settings_and_use_pretty_names(sweep
     single = [row for row in text.splitlines() if row.startswith("| delta")]
     assert single and all("±" not in row for row in single)  # one run: no spread shown
     assert "over 1 seeds" not in text and "1 seeds" not in text
+
+
+def test_paths_break_where_an_angle_wraps():
+    from glx.report.trajectories import broken_at_wraps
+
+    lo, hi = np.array([-20.0, -np.pi]), np.array([20.0, np.pi])
+    q = np.array([[0.0, 3.0], [0.1, 3.1], [0.2, -3.1], [0.3, -3.0], [np.nan, np.nan]])
+    out = broken_at_wraps(q, lo, hi)
+    assert out.shape == (5, 2) and np.isnan(out[2]).all()  # NaN between 3.1 and -3.1
+    np.testing.assert_array_equal(out[[0, 1, 3, 4]], q[:4])
+    smooth = np.array([[0.0, 0.0], [5.0, 1.0], [10.0, 2.0]])  # fast, but no wrap
+    np.testing.assert_array_equal(broken_at_wraps(smooth, lo, hi), smooth)
+
+
+def test_the_report_draws_each_methods_paths(small_cfg, tmp_path):
+    """trajectories.png from real runs' paths.npz, and the reached-target table."""
+    from glx.run import run
+
+    for method in ("random", "iglob"):
+        run(small_cfg(f"method={method}"), output_dir=tmp_path / "runs" / method)
+    written = write_report(load_sweep(tmp_path / "runs"), tmp_path / "report")
+    assert (tmp_path / "report" / "trajectories.png") in written
+    assert (tmp_path / "report" / "trajectories.png").stat().st_size > 10_000
+    text = (tmp_path / "report" / "report.md").read_text()
+    assert "trajectories.png" in text and "0.25" in text  # the figure and the reach shares

@@ -62,6 +62,18 @@ def _pick(group: Group, seed: int | None, iteration: int | None):
     return None
 
 
+def broken_at_wraps(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """``q`` (`H x d` box coordinates, NaN rows dropped) with a NaN row wherever one step
+    jumps by more than half the box in some coordinate: an angle wrapping from +pi to
+    -pi (no system moves that far in one step otherwise), so the line breaks there
+    instead of crossing the panel."""
+    q = q[np.isfinite(q).all(-1)]
+    if len(q) < 2:
+        return q
+    jump = (np.abs(np.diff(q, axis=0)) > 0.5 * (hi - lo)).any(-1)
+    return np.insert(q, np.flatnonzero(jump) + 1, np.nan, axis=0)
+
+
 def _coords(desc: RunDescription, pair: tuple[str, str]) -> tuple[int, int]:
     missing = [c for c in pair if c not in desc.box_names]
     if missing:
@@ -97,8 +109,7 @@ def trajectory_figure(groups: list[Group], desc: RunDescription, out: Path,
             for name, style_ in (("executed", {"color": "k", "lw": 1.3}),
                                  ("predicted", {"color": "C0", "lw": 1.1, "ls": "--"}),
                                  ("planned", {"color": "C3", "lw": 1.1, "ls": ":"})):
-                q = np.asarray(getattr(paths, name)[k])
-                q = q[np.isfinite(q).all(-1)]
+                q = broken_at_wraps(np.asarray(getattr(paths, name)[k]), lo, hi)
                 if len(q):
                     ax.plot(q[:, ix], q[:, iy], label=name, **style_)
             target = np.asarray(paths.target[k])
