@@ -116,11 +116,12 @@ def main() -> None:
                 if "skipped" in rows[-1]:
                     break
     lines = ["# Scale: the exact and the sparse GP against N", "",
-             f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/scale.py "
-             f"--sizes {' '.join(map(str, args.sizes))}` on this 2-core machine, one process "
-             "per row (one thread): the refit on N points from the fit on N - rollout_length "
-             "(as in a run), then one iGlob planning; sgpr with its default "
-             "`model.n_inducing`.", "", *(x for s in args.systems for x in table(rows, s))]
+             f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/scale.py` "
+             "(`--models` and `--sizes` choose the rows; a model's rows end where a size "
+             f"ran past `--limit`) on this 2-core machine, one process per row (one "
+             "thread): the refit on N points from the fit on N - rollout_length (as in a "
+             "run), then one iGlob planning; sgpr with its default `model.n_inducing`.", "",
+             *(x for s in args.systems for x in table(rows, s))]
     args.results.write_text("\n".join(lines))
     print("\n".join(lines))
 
