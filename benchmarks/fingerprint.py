@@ -1,8 +1,8 @@
 """Do two checkouts compute the same numbers? Fingerprints of a fixed set of short runs.
 
-    python benchmarks/fingerprint.py --out /tmp/fp-after  --write after.json
-    python benchmarks/fingerprint.py --python /tmp/before-venv/bin/python \
-        --out /tmp/fp-before --write before.json
+    python benchmarks/fingerprint.py --out FP_AFTER  --write after.json
+    python benchmarks/fingerprint.py --python BEFORE_VENV/bin/python \
+        --out FP_BEFORE --write before.json
     python benchmarks/fingerprint.py --compare before.json after.json
 
 Runs each case of ``CASES`` with ``python -m glx`` of ``--python`` (default: this

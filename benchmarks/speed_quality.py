@@ -1,7 +1,7 @@
 """Did the speed work cost accuracy? Cart-pole runs before/after, and fits on the same data.
 
-    git worktree add /tmp/glx-before d37577a      # glx before the speed work
-    python benchmarks/speed_quality.py --before /tmp/glx-before [--seeds 200 201 202 203 204]
+    git worktree add BEFORE d37577a      # glx before the speed work
+    python benchmarks/speed_quality.py --before BEFORE [--seeds 200 201 202 203 204]
 
 1. Runs every method of Table 2 on the cart-pole over ``--seeds`` with the code of
    ``--before`` and with this checkout (two jobs at a time: accuracy, not time, is
