@@ -129,7 +129,7 @@ def system_part(results: Path, system: str
                 test = paired(ab_t[measure][m], t[measure][m])
                 gains.append(f"| {m} | {measure} | {test.seeds} | {test.better_by:+.3g} | "
                              f"{test.p:.2g} |")
-        md += [f"### {system} with `{setting}`", "", "Scores on the default model's scale "
+        md += [f"### {system} with `{setting}`", "", "Errors ÷ random on the default model's scale "
                "(random actions with the paper's model = 1):", "", *ab_rows, "",
                f"What `{setting}` gains over the default model, per method (paired):", "",
                "| method | measure | seeds | better by (median) | p (one-sided) |",
