@@ -26,7 +26,8 @@ def resume_mode(value: Any) -> bool | str:
     """``resume`` as ``True``, ``False`` or ``"auto"``, or a ``UsageError`` naming the value."""
     if isinstance(value, bool) or value == "auto":
         return value
-    raise UsageError(f"resume must be {', '.join(RESUME_MODES)}, got {value!r}")
+    *first, last = RESUME_MODES
+    raise UsageError(f"resume must be {', '.join(first)} or {last}, got {value!r}")
 
 
 def config_diff(saved: DictConfig, cfg: DictConfig,
