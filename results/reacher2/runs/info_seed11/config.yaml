@@ -27,6 +27,7 @@ model:
   fit_maxiter: 500
   fitter: batched
   fit_starts: 3
+  fit_warm_above: 500
 method:
   _target_: glx.methods.Info
   planner:
@@ -36,7 +37,12 @@ method:
     ftol: 1.0e-09
     gtol: 1.0e-06
     maxcor: 10
+    least_squares: lm
+    lm_restarts: 8
+    lm_maxiter: 100
+    lm_ftol: 1.0e-10
   T: 61
+  objective: entropy_sum
 planner:
   _target_: glx.planning.LbfgsbPlanner
   restarts: 8
@@ -44,19 +50,10 @@ planner:
   ftol: 1.0e-09
   gtol: 1.0e-06
   maxcor: 10
-horizons:
-  sepa:
-    M: 60
-    T: null
-  info:
-    M: null
-    T: 61
-  glob:
-    M: 50
-    T: 10
-  iglob:
-    M: 51
-    T: 10
+  least_squares: lm
+  lm_restarts: 8
+  lm_maxiter: 100
+  lm_ftol: 1.0e-10
 evaluation:
   n_onestep: 1250
   longterm_steps: 20
@@ -72,3 +69,4 @@ resume: auto
 eval_initial: false
 progress: false
 torch_threads: 1
+objective: onestep_score
