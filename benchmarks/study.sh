@@ -26,12 +26,17 @@ read -r -a methods <<< "${METHODS:-$(python -m glx.methods.catalog | tr , ' ')}"
 range=${SEEDS:-0-19}
 seeds=$(seq -s, "${range%-*}" "${range#*-}")
 ablation=${ABLATION:-}
-case $ablation in
-  "") extra=() ;;
-  delta) extra=(model.target=delta) ;;
-  drop) extra=(model.drop_invariant=true) ;;
-  *) echo "ABLATION must be delta or drop, got $ablation" >&2; exit 2 ;;
-esac
+extra=()
+if [[ -n $ablation ]]; then  # its setting, from the one list (benchmarks/scoring.py)
+  setting=$(cd benchmarks && python -c "import sys; from scoring import ABLATIONS as A
+print(A.get(sys.argv[1], ''))" "$ablation")
+  if [[ -z $setting ]]; then
+    echo "ABLATION must be one of $(cd benchmarks && python -c "from scoring import ABLATIONS
+print(', '.join(ABLATIONS))"), got $ablation" >&2
+    exit 2
+  fi
+  read -r -a extra <<< "$setting"
+fi
 
 results=${RESULTS:-results}   # RESULTS=/elsewhere/results: write the runs there
 for system in "$@"; do
