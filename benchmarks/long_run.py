@@ -59,7 +59,9 @@ def table(runs: list[RunDir]) -> list[str]:
             "score | final long-term score | peak RSS MB |", "|---|---|---|---|---|---|---|---|"]
     for run in runs:
         r = run.records()
-        rows.append(f"| {_label(run)} | {r[-1].iteration} | {r[-1].n_samples} | "
+        done = str(r[-1].iteration) if run.is_complete() else \
+            f"{r[-1].iteration} of {run.n_iter()} (stopped; resumable)"
+        rows.append(f"| {_label(run)} | {done} | {r[-1].n_samples} | "
                     f"{sum(x.in_loop_seconds for x in r) / 60:.1f} | "
                     f"{max(x.in_loop_seconds for x in r):.0f} | {_num(r[-1].onestep_score)} | "
                     f"{_num(r[-1].longterm_score)} | {max(x.peak_rss_mb for x in r):.0f} |")
@@ -74,6 +76,7 @@ def main() -> None:
     args = parser.parse_args()
     runs = [RunDir(p) for p in args.runs if RunDir(p).records()]
     out = args.out or args.runs[0].parent
+    out.mkdir(parents=True, exist_ok=True)
     curves(runs, out)
     rows = table(runs)
     (out / "long_run.md").write_text("\n".join(rows) + "\n")
