@@ -121,5 +121,6 @@ def register() -> None:
     OmegaConf.register_new_resolver("glx_hydra_subdir", hydra_subdir, replace=True)
     OmegaConf.register_new_resolver("glx_stem", lambda path: Path(str(path)).stem,
                                     replace=True)
-    OmegaConf.register_new_resolver("glx_safe", safe_name, replace=True)
     OmegaConf.register_new_resolver("glx_run_name", run_name, replace=True)
+    # the run-dir pattern of earlier versions' saved hydra.yaml files used it
+    OmegaConf.register_new_resolver("glx_safe", safe_name, replace=True)
