@@ -60,7 +60,7 @@ def table(runs: list[RunDir]) -> list[str]:
     for run in runs:
         r = run.records()
         done = str(r[-1].iteration) if run.is_complete() else \
-            f"{r[-1].iteration} of {run.n_iter()} (stopped; resumable)"
+            f"{r[-1].iteration} of {run.n_iter()} (stopped)"
         rows.append(f"| {_label(run)} | {done} | {r[-1].n_samples} | "
                     f"{sum(x.in_loop_seconds for x in r) / 60:.1f} | "
                     f"{max(x.in_loop_seconds for x in r):.0f} | {_num(r[-1].onestep_score)} | "
