@@ -79,3 +79,12 @@ def read_metrics(path) -> list[dict]:
     """The raw JSON objects of a ``metrics.jsonl`` (what the file holds, as a reader sees it)."""
     with Path(path).open() as fh:
         return [json.loads(line) for line in fh if line.strip()]
+
+
+def random_rollout(system, n: int, seed: int):
+    """One rollout of ``n`` random actions from x0 (generator seeded with ``seed``):
+    ``(actions n x d_u, GP states n+1 x d_f)``, the tests' usual training data."""
+    import torch
+
+    actions = system.sample_actions(n, torch.Generator().manual_seed(seed))
+    return actions, system.features(system.rollout(actions))

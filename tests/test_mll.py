@@ -6,6 +6,7 @@ import math
 
 import pytest
 import torch
+from conftest import random_rollout
 
 from glx.build import model_kwargs
 from glx.models import ExactGPModel
@@ -29,9 +30,7 @@ def test_eq3_matches_gpytorch_exact_marginal_log_likelihood():
     from gpytorch.mlls import ExactMarginalLogLikelihood
 
     sys_ = CartPole()
-    gen = torch.Generator().manual_seed(1)
-    a = sys_.sample_actions(80, gen)
-    f = sys_.features(sys_.rollout(a))
+    a, f = random_rollout(sys_, 80, 1)
     model = ExactGPModel(**model_kwargs(sys_), noise_bounds=(1e-4, 0.1))
     model.fit(f[:-1], a, f[1:])
     z, y = ref_gp.gp_data(model)
@@ -84,9 +83,7 @@ def test_each_output_is_its_own_problem():
 @pytest.mark.parametrize("seed", [0, 1])
 def test_the_batched_fit_is_at_least_as_good_as_botorch(seed):
     sys_ = CartPole()
-    gen = torch.Generator().manual_seed(seed)
-    a = sys_.sample_actions(120, gen)
-    f = sys_.features(sys_.rollout(a))
+    a, f = random_rollout(sys_, 120, seed)
     results = {}
     for fitter in ("botorch", "batched"):
         model = ExactGPModel(**model_kwargs(sys_), fitter=fitter)
@@ -96,9 +93,7 @@ def test_the_batched_fit_is_at_least_as_good_as_botorch(seed):
 
 def test_warm_start_is_the_previous_fit():
     sys_ = CartPole()
-    gen = torch.Generator().manual_seed(3)
-    a = sys_.sample_actions(90, gen)
-    f = sys_.features(sys_.rollout(a))
+    a, f = random_rollout(sys_, 90, 3)
     model = ExactGPModel(**model_kwargs(sys_), fit_starts=2)
     first = model.fit(f[:60], a[:60], f[1:61])
     assert len(first["best_start"]) == 5

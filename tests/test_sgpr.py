@@ -8,7 +8,7 @@ import math
 
 import pytest
 import torch
-from conftest import CONF, compose_cfg
+from conftest import CONF, compose_cfg, random_rollout
 from test_contracts import _system_overrides
 from torch.distributions import MultivariateNormal
 
@@ -68,7 +68,7 @@ def test_greedy_selection_is_a_pivoted_cholesky():
 
 def _fitted_pair(noise=(1e-4, 0.1), n=100):
     system = CartPole()
-    gen = torch.Generator().manual_seed(0)
+    gen = torch.Generator().manual_seed(0)  # the test samples on from it
     actions = system.sample_actions(n, gen)
     f = system.features(system.rollout(actions))
     exact = ExactGPModel(**model_kwargs(system), noise_bounds=noise)
@@ -92,9 +92,7 @@ def test_with_every_input_inducing_it_is_the_exact_gp():
 
 def test_fewer_inducing_points_fit_predict_and_reload(tmp_path):
     system = CartPole()
-    gen = torch.Generator().manual_seed(2)
-    actions = system.sample_actions(300, gen)
-    f = system.features(system.rollout(actions))
+    actions, f = random_rollout(system, 300, 2)
     model = SparseGPModel(**model_kwargs(system), n_inducing=40)
     report = model.fit(f[:-1], actions, f[1:])
     assert report["status"] != "failed" and math.isfinite(report["mll"])
@@ -117,9 +115,7 @@ def test_refit_starts_as_the_exact_gps(options, n_starts, monkeypatch):
     """fit_warm_above and fit_starts mean what they mean for the exact GP; best_start
     labels the starts alike (0 the initial values, 1 the previous fit)."""
     system = CartPole()
-    gen = torch.Generator().manual_seed(2)
-    actions = system.sample_actions(120, gen)
-    f = system.features(system.rollout(actions))
+    actions, f = random_rollout(system, 120, 2)
     model = SparseGPModel(**{**model_kwargs(system), **options}, n_inducing=30)
     model.fit(f[:-1], actions, f[1:])
     seen = []
@@ -138,9 +134,7 @@ def test_refit_starts_as_the_exact_gps(options, n_starts, monkeypatch):
 def test_the_jitter_on_k_zz_is_recorded():
     """Duplicated inducing inputs make K_ZZ singular: the escalated jitter is reported."""
     system = CartPole()
-    gen = torch.Generator().manual_seed(3)
-    actions = system.sample_actions(40, gen)
-    f = system.features(system.rollout(actions))
+    actions, f = random_rollout(system, 40, 3)
     model = SparseGPModel(**model_kwargs(system), n_inducing=10)
     report = model.fit(f[:-1], actions, f[1:])
     assert report["jitter"] == pytest.approx(1e-10 * float(model.outputscale.max()))
@@ -153,9 +147,7 @@ def test_the_jitter_on_k_zz_is_recorded():
 def test_every_method_plans_with_the_sparse_gp(method):
     cfg = compose_cfg([f"method={method}", "model=sgpr", "model.n_inducing=6"])
     system, model, meth, _ = build(cfg)
-    gen = torch.Generator().manual_seed(0)
-    actions = system.sample_actions(16, gen)
-    f = system.features(system.rollout(actions))
+    actions, f = random_rollout(system, 16, 0)
     model.fit(f[:-1], actions, f[1:])
     a = meth.propose(model, system, torch.Generator().manual_seed(1)).actions
     assert a.shape == (cfg.rollout_length, system.d_u) and bool(torch.isfinite(a).all())
