@@ -19,21 +19,17 @@ import statistics
 from pathlib import Path
 
 from scipy.stats import wilcoxon
+from scoring import complete_runs
 
-from glx.outputs import RunDir
 from glx.report.tables import mean_std_cell
 
 FAMILIES = ("onestep_rmse", "longterm_rmse")
 
 
 def finals(runs: Path, method: str) -> dict[int, dict[str, dict[str, float]]]:
-    out = {}
-    for d in runs.glob(f"{method}_seed*"):
-        run = RunDir(d)
-        if run.is_complete():
-            last = run.records()[-1]
-            out[int(d.name.rsplit("seed", 1)[1])] = {f: getattr(last, f) for f in FAMILIES}
-    return out
+    """``{seed: {family: the final record's values}}`` of the complete runs."""
+    return {s: {f: getattr(r[-1], f) for f in FAMILIES}
+            for s, r in complete_runs(runs, method).items()}
 
 
 def holm(pvalues: list[float]) -> list[float]:

@@ -18,8 +18,8 @@ import statistics
 from pathlib import Path
 
 from scipy.stats import wilcoxon
+from scoring import complete_runs
 
-from glx.outputs import RunDir
 from glx.report.tables import mean_std_cell
 
 MEASURES = {"final one-step score": lambda r: r[-1].onestep_score,
@@ -27,18 +27,8 @@ MEASURES = {"final one-step score": lambda r: r[-1].onestep_score,
             "in-loop s": lambda r: sum(x.in_loop_seconds for x in r)}
 
 
-def finals(runs: Path, method: str) -> dict[int, list]:
-    """``{seed: records}`` of the complete runs of ``method`` under ``runs``."""
-    out = {}
-    for d in sorted(runs.glob(f"{method}_seed*")):
-        run = RunDir(d)
-        if run.is_complete():
-            out[int(d.name.rsplit("seed", 1)[1])] = run.records()
-    return out
-
-
 def compare(first: Path, second: Path, method: str) -> list[str]:
-    a, b = finals(first, method), finals(second, method)
+    a, b = complete_runs(first, method), complete_runs(second, method)
     seeds = sorted(set(a) & set(b))
     if len(seeds) < 2:
         raise SystemExit(f"{method}: {len(seeds)} seeds in both {first} and {second}; need 2")

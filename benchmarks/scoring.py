@@ -21,11 +21,13 @@ from __future__ import annotations
 
 import statistics
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import NamedTuple
 
 from scipy.stats import wilcoxon
 
 from glx.methods.catalog import new_methods, paper_methods
+from glx.outputs import Record, RunDir
 from glx.report import Group
 from glx.report.tables import mean_std_cell
 
@@ -44,6 +46,16 @@ ALPHA = 0.05
 FAMILIES = ("onestep_rmse", "longterm_rmse")
 
 Finals = dict[int, dict[str, float]]  # {seed: {dimension: final RMSE}}
+
+
+def complete_runs(runs: Path, method: str) -> dict[int, list[Record]]:
+    """``{seed: records}`` of the complete ``<method>_seed<k>`` run dirs under ``runs``."""
+    out = {}
+    for d in sorted(runs.glob(f"{method}_seed*")):
+        run = RunDir(d)
+        if run.is_complete():
+            out[int(d.name.rsplit("seed", 1)[1])] = run.records()
+    return out
 
 
 def group_finals(group: Group, family: str) -> Finals:
