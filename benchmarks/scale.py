@@ -9,7 +9,8 @@ iteration's fit, as in a run) and then timed refitting on all N, then one iGlob
 ``propose`` is timed. A size whose process runs past ``--limit`` seconds (10 minutes)
 ends that model's column: larger sizes are not tried. Rows are kept in the results
 file's JSON, so an interrupted benchmark continues. Writes
-``benchmarks/results/scale.md``.
+``benchmarks/results/scale.md`` (and, with ``--readme README.md``, the README's block
+between ``<!-- scale:begin -->`` and ``<!-- scale:end -->``).
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+from readme_blocks import replace_block
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = {"exact_gp": [], "sgpr": ["model=sgpr"]}
@@ -65,9 +68,10 @@ def one(system: str, model: str, n: int) -> dict:
             "peak_rss_mb": peak_rss_mb()}
 
 
-def table(rows: list[dict], system: str) -> list[str]:
-    out = [f"## {system}", "", "| N | model | fit s | one iGlob planning s | fit + plan s | "
-           "peak RSS MB |", "|---|---|---|---|---|---|"]
+def table(rows: list[dict], system: str, heading: str | None = None) -> list[str]:
+    out = [heading or f"## {system}", "",
+           "| N | model | fit s | one iGlob planning s | fit + plan s | peak RSS MB |",
+           "|---|---|---|---|---|---|"]
     for r in sorted((r for r in rows if r["system"] == system), key=lambda r: (r["n"], r["model"])):
         if "skipped" in r:
             out.append(f"| {r['n']} | {r['model']} | {r['skipped']} | | | |")
@@ -85,6 +89,8 @@ def main() -> None:
     parser.add_argument("--limit", type=int, default=600, help="seconds a size may take")
     parser.add_argument("--results", type=Path, default=ROOT / "benchmarks/results/scale.md")
     parser.add_argument("--one", nargs=3, metavar=("SYSTEM", "MODEL", "N"))
+    parser.add_argument("--readme", type=Path, default=None,
+                        help="also write the tables between the README's scale markers")
     args = parser.parse_args()
     if args.one:
         print(json.dumps(one(args.one[0], args.one[1], int(args.one[2]))))
@@ -110,7 +116,8 @@ def main() -> None:
                                  "skipped": f"over {args.limit} s (not finished)"})
                 except subprocess.CalledProcessError as err:
                     rows.append({"system": system, "model": model, "n": n,
-                                 "skipped": "failed: " + err.stderr.strip().splitlines()[-1][:120]})
+                                 "skipped": "failed: " + (err.stderr.strip().splitlines()
+                                                          or [f"exit {err.returncode}"])[-1][:120]})
                 saved.write_text(json.dumps(rows, indent=1))
                 print(rows[-1], flush=True)
                 if "skipped" in rows[-1]:
@@ -123,6 +130,10 @@ def main() -> None:
              "run), then one iGlob planning; sgpr with its default `model.n_inducing`.", "",
              *(x for s in args.systems for x in table(rows, s))]
     args.results.write_text("\n".join(lines))
+    if args.readme is not None:
+        tables = [x for s in args.systems for x in table(rows, s, heading=f"**{s}**")]
+        args.readme.write_text(replace_block(args.readme.read_text(), "<!-- scale:begin -->",
+                                             "<!-- scale:end -->", tables[:-1]))
     print("\n".join(lines))
 
 
