@@ -48,6 +48,32 @@ def test_the_bound_is_titsias_collapsed_bound_written_densely():
                                                                            rel=1e-7)
 
 
+@pytest.mark.parametrize("n, m_points, log_noise", [(50, 12, -2.0), (120, 30, -9.0),
+                                                     (60, 60, -12.0)])
+def test_the_hand_written_gradient_is_autograds(n, m_points, log_noise, monkeypatch):
+    """The fit's bound and gradient (by hand) against autograd through the bound the
+    dense formula checks, on well and badly conditioned problems (M = N with a noise
+    near its floor), and the same in chunks of one row as in one batch."""
+    gen = torch.Generator().manual_seed(n)
+    z = torch.rand(n, 4, generator=gen, dtype=D) * 2 - 1
+    y = torch.stack([torch.sin(3 * z[:, 0]), z[:, 1] * z[:, 2], torch.cos(2 * z[:, 3])])
+    ls = 0.6 * torch.exp(0.3 * torch.randn(3, 4, generator=gen, dtype=D))
+    sf2 = torch.tensor([0.5, 1.0, 2.0], dtype=D)
+    idx = greedy_inducing(z, ls, sf2, m_points)
+    theta = torch.cat([ls, sf2[:, None], torch.full((3, 1), math.exp(log_noise), dtype=D)],
+                      -1).log()
+    leaf = theta.clone().requires_grad_(True)
+    reference = titsias_bound(z, y, idx, leaf)
+    (grad_ref,) = torch.autograd.grad(reference.sum(), leaf)
+    bound, grad = sgpr.titsias_bound_and_grad(z, y, idx, theta)
+    torch.testing.assert_close(bound, reference.detach(), rtol=1e-9, atol=0.0)
+    torch.testing.assert_close(grad, grad_ref, rtol=1e-7, atol=1e-7 * float(grad_ref.abs().max()))
+    monkeypatch.setattr(sgpr, "CHUNK_BYTES", 1)
+    chunked = sgpr.titsias_bound_and_grad(z, y, idx, theta)
+    torch.testing.assert_close(chunked[0], bound, rtol=1e-12, atol=0.0)
+    torch.testing.assert_close(chunked[1], grad, rtol=1e-7, atol=1e-9 * float(grad.abs().max()))
+
+
 def test_greedy_selection_is_a_pivoted_cholesky():
     gen = torch.Generator().manual_seed(1)
     z = torch.rand(30, 2, generator=gen, dtype=D)

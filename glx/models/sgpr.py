@@ -34,7 +34,7 @@ from torch import Tensor
 
 from glx.models.exact_gp import ExactGPModel
 from glx.models.fitting import FitOutcome, FitStatus, Hyper
-from glx.models.kernels import centre, se_cross_kernel, se_kernel
+from glx.models.kernels import centre, se_cross_kernel, se_cross_kernel_log, se_kernel
 from glx.models.predictor import ExactPredictor
 from glx.optim import minimize_batched
 
@@ -80,7 +80,10 @@ def greedy_inducing(z: Tensor, lengthscale: Tensor, outputscale: Tensor, m_point
     count = min(int(m_points), n)
     zs, _, sq = centre(z[None] / lengthscale[:, None, :])  # m x N x D
     residual = outputscale[:, None].expand(m, n).clone()
-    factor = torch.zeros(m, n, count, dtype=z.dtype)
+    # the factor's columns stored as rows (m x M x N), so that each step's correction is
+    # one batched matrix-vector product over contiguous rows: 6.7 s -> 1.0 s at N = 1500,
+    # M = 256, 25 outputs, one thread (against the elementwise form it replaced)
+    factor = torch.zeros(m, count, n, dtype=z.dtype)
     chosen = torch.zeros(m, count, dtype=torch.long)
     rows = torch.arange(m)
     for i in range(count):
@@ -88,9 +91,10 @@ def greedy_inducing(z: Tensor, lengthscale: Tensor, outputscale: Tensor, m_point
         chosen[:, i] = pick
         col = se_cross_kernel(zs, sq, zs[rows, pick][:, None], sq[rows, pick][:, None],
                               outputscale)[..., 0]  # m x N
-        col = col - (factor[:, :, :i] * factor[rows, pick, :i][:, None, :]).sum(-1)
+        if i:
+            col = col - (factor[rows, :i, pick][:, None, :] @ factor[:, :i])[:, 0]
         col = col / residual[rows, pick].clamp_min(1e-300).sqrt()[:, None]
-        factor[:, :, i] = col
+        factor[:, i] = col
         residual = (residual - col * col).clamp_min(0.0)
         residual[rows, pick] = -1.0  # never again
     return chosen
@@ -125,6 +129,121 @@ def titsias_bound(z: Tensor, y: Tensor, inducing: Tensor, log_params: Tensor) ->
              - 0.5 * (n * sf2 - (phi * phi).sum((-1, -2))) / sn2)
     ok = (info == 0) & (info_b == 0)
     return torch.where(ok, bound, torch.full_like(bound, float("nan")))
+
+
+def _sq_dist_grad(w: Tensor, a: Tensor, b: Tensor) -> Tensor:
+    """``sum_ij w_ij (a_id - b_jd)^2`` per problem and dimension, `b x D`, from
+    ``w`` `b x A x B` and scaled inputs ``a`` `b x A x D`, ``b`` `b x B x D`: the
+    gradient of ``sum_ij w_ij k_ij / k_ij`` ... in a log length-scale, by the
+    expansion (two reductions and one product, never a `b x A x B x D` tensor)."""
+    return ((a * a) * w.sum(-1)[..., None]).sum(-2) + ((b * b) * w.sum(-2)[..., None]).sum(-2) \
+        - 2.0 * (a * (w @ b)).sum(-2)
+
+
+#: rows of a batch evaluated together by ``titsias_bound_and_grad``: their `M x N`
+#: buffers kept under this many bytes. Larger buffers come from fresh memory maps
+#: (glibc maps anything over 32 MB anew), and touching each new page cost as much as
+#: the products: 0.62 s in one batch of 25 outputs, 0.43 s in chunks of 2
+#: (N = 1500, M = 256, one thread)
+CHUNK_BYTES = 8 * 2**20
+
+
+@torch.no_grad()
+def titsias_bound_and_grad(z: Tensor, y: Tensor, inducing: Tensor,
+                           log_params: Tensor) -> tuple[Tensor, Tensor]:
+    """``titsias_bound`` and its gradient in ``log_params``, by hand.
+
+    In ``A = K_ZZ + P / s2`` form, ``F = c0 - n/2 log s2 - 1/2 log|A| + 1/2 log|K_ZZ|
+    - y'y/(2 s2) + v'A^-1 v/(2 s2^2) - n sf2/(2 s2) + tr(K_ZZ^-1 P)/(2 s2)`` with
+    ``v = K_ZX y``; its matrix derivatives (``w = A^-1 v``):
+    ``dF/dP = K_ZZ^-1/(2 s2) + G/s2``, ``dF/dK_ZZ = K_ZZ^-1/2 - K_ZZ^-1 P K_ZZ^-1/(2 s2)
+    + G``, ``dF/dv = w/s2^2``, ``G = dF/dA = -A^-1/2 - w w'/(2 s2^2)``; then
+    ``dF/dK_ZX = 2 dF/dP K_ZX + dF/dv y'``, and a kernel entry's derivative is itself in
+    ``log sf2`` and itself times the squared scaled difference in ``log l_d``.
+    Why by hand: autograd's backward of the bound took twice its forward through its
+    triangular solves and products; here the data enter through three `M x N x M`
+    products (``phi``, ``S`` and ``X_P phi``), everything else is `M x M`. At N = 1500,
+    M = 256, 25 outputs, one thread: 1.8 s with autograd, 0.5 s by hand (and a whole
+    cheetah/run refit at N = 1000 from 44 s to 14 s, ``benchmarks/results/scale.md``).
+
+    Returns:
+        ``(F, dF/dlog_params)``: `b` and `b x (D+2)`; NaN where a factor does not exist.
+    """
+    n, d = z.shape
+    m_points = inducing.shape[1]
+    chunk = max(1, CHUNK_BYTES // (8 * m_points * n))
+    if len(y) > chunk:
+        parts = [titsias_bound_and_grad(z, y[i:i + chunk], inducing[i:i + chunk],
+                                        log_params[i:i + chunk])
+                 for i in range(0, len(y), chunk)]
+        return torch.cat([p[0] for p in parts]), torch.cat([p[1] for p in parts])
+    return _bound_and_grad(z, y, inducing, log_params)
+
+
+def _kernels(z: Tensor, inducing: Tensor, log_params: Tensor) -> tuple[Tensor, ...]:
+    """The bound's kernel matrices and ``K_ZZ``'s factor, for ``_bound_and_grad``:
+    ``(zi, zs, K_ZX, K_ZZ, L^-1, info, jitter)``."""
+    d = z.shape[-1]
+    e = log_params.exp()
+    zs, _, sq = centre(z[None] / e[:, None, :d])
+    rows = torch.arange(len(log_params))[:, None]
+    zi, si = zs[rows, inducing], sq[rows, inducing]
+    # b x M x N, in place (each elementwise pass over it is a tenth of the evaluation)
+    k_zx = se_cross_kernel_log(zi, zs.transpose(-1, -2), sq[:, None, :],
+                               log_params[:, d, None, None])
+    k_zz = se_kernel(zi, si, e[:, d])
+    chol, info, jitter = _chol_kzz(k_zz, e[:, d])
+    # L^-1 explicitly (an M x M solve), then matrix products: a triangular solve
+    # against the M x N right-hand side copied it in and out of LAPACK's layout, three
+    # such copies cost as much as the products. L^-1's rounding grows with cond(L) =
+    # cond(K_ZZ)^(1/2), at most about 1e5 with the smallest jitter
+    eye = torch.eye(inducing.shape[1], dtype=z.dtype)
+    l_inv = torch.linalg.solve_triangular(chol, eye.expand_as(chol), upper=False)
+    return zi, zs, k_zx, k_zz, l_inv, info, jitter
+
+
+def _bound_and_grad(z: Tensor, y: Tensor, inducing: Tensor,
+                    log_params: Tensor) -> tuple[Tensor, Tensor]:
+    n, d = z.shape
+    sf2, sn2 = log_params[:, d].exp(), log_params[:, d + 1].exp()
+    r2 = sn2[:, None, None]
+    zi, zs, k_zx, k_zz, l_inv, info, jitter = _kernels(z, inducing, log_params)
+    eye = torch.eye(inducing.shape[1], dtype=z.dtype)
+    # phi = L^-1 K_ZX, not P = K_ZX K_XZ first: P squares K_ZZ's condition number
+    phi = l_inv @ k_zx
+    s = phi @ phi.transpose(-1, -2)  # L^-1 P L^-T
+    chol_b, info_b = torch.linalg.cholesky_ex(eye + s / r2)
+    b_inv = torch.cholesky_inverse(chol_b)
+    c = torch.linalg.solve_triangular(chol_b, phi @ y[..., None], upper=False)
+    u = torch.linalg.solve_triangular(chol_b.transpose(-1, -2), c, upper=True)  # L' w
+    w = (l_inv.transpose(-1, -2) @ u)[..., 0]
+    c, u, v = c[..., 0], u[..., 0], (k_zx @ y[..., None])[..., 0]
+    tr_s, yy, vw = s.diagonal(dim1=-2, dim2=-1).sum(-1), (y * y).sum(-1), (v * w).sum(-1)
+    bound = (-0.5 * n * math.log(2 * math.pi) - 0.5 * n * sn2.log()
+             - chol_b.diagonal(dim1=-2, dim2=-1).log().sum(-1)
+             - 0.5 * yy / sn2 + 0.5 * (c * c).sum(-1) / sn2**2 - 0.5 * (n * sf2 - tr_s) / sn2)
+    # the matrix derivatives as L^-T X L^-1 (A^-1 = L^-T B^-1 L^-1, w w' = L^-T u u' L^-1)
+    uu = u[:, :, None] * u[:, None, :]
+    x_p = (eye - b_inv) / (2 * r2) - uu / (2 * r2**3)
+    x_zz = 0.5 * (eye - s / r2 - b_inv) - uu / (2 * r2**2)
+    lt = l_inv.transpose(-1, -2)
+    # dF/dK_ZX = 2 L^-T X_P phi + dF/dv y', times K_ZX
+    w_zx = torch.baddbmm((w / sn2[:, None] ** 2)[:, :, None] * y[:, None, :],
+                         lt @ x_p, phi, alpha=2.0).mul_(k_zx)
+    g_zz = lt @ x_zz @ l_inv
+    w_zz = g_zz * k_zz
+    grad = torch.empty_like(log_params)
+    grad[:, :d] = _sq_dist_grad(w_zx, zi, zs) + _sq_dist_grad(w_zz, zi, zi)
+    grad[:, d] = (w_zx.sum((-1, -2)) + w_zz.sum((-1, -2))
+                  + jitter * g_zz.diagonal(dim1=-2, dim2=-1).sum(-1) - 0.5 * n * sf2 / sn2)
+    # log s2 at fixed P, K_ZZ and v, with tr(G dA/ds2) = -tr(G P)/s2^2 and
+    # tr(G P) = -tr(B^-1 S)/2 - u'Su/(2 s2^2)
+    su = (s @ u[..., None])[..., 0]
+    tr_gp = -0.5 * (b_inv * s).sum((-1, -2)) - 0.5 * (u * su).sum(-1) / sn2**2
+    grad[:, d + 1] = -0.5 * n + (0.5 * (yy + n * sf2 - tr_s) - vw / sn2 - tr_gp) / sn2
+    ok = (info == 0) & (info_b == 0)
+    nan = torch.full_like(bound, float("nan"))
+    return torch.where(ok, bound, nan), torch.where(ok[:, None], grad, nan[:, None])
 
 
 class SparseGPModel(ExactGPModel):
@@ -169,11 +288,10 @@ class SparseGPModel(ExactGPModel):
         n = len(z)
 
         def func(x: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            theta = torch.from_numpy(x).requires_grad_(True)
             idx = torch.from_numpy(rows)
-            bound = titsias_bound(z, rows_y[idx], rows_z[idx], theta)
-            (grad,) = torch.autograd.grad(bound.sum(), theta)
-            return (-bound / n).detach().numpy().copy(), (-grad / n).numpy().copy()
+            bound, grad = titsias_bound_and_grad(z, rows_y[idx], rows_z[idx],
+                                                 torch.from_numpy(x))
+            return (-bound / n).numpy().copy(), (-grad / n).numpy().copy()
 
         xs, fs, results = minimize_batched(func, theta0.reshape(m * s, -1).numpy(),
                                            [tuple(b) for b in log_bounds.tolist()],
