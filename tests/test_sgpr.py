@@ -116,6 +116,13 @@ def test_with_every_input_inducing_it_is_the_exact_gp():
         float(exact.predictor.log_likelihood.sum()), rel=1e-6)
 
 
+def test_while_every_input_is_inducing_the_fit_is_the_exact_gps():
+    _, exact, sparse, _ = _fitted_pair()
+    for name in ("lengthscale", "outputscale", "noise"):
+        assert torch.equal(getattr(sparse, name), getattr(exact, name)), name
+    assert sparse.inducing.shape == (5, 100) and bool((sparse.inducing == torch.arange(100)).all())
+
+
 def test_fewer_inducing_points_fit_predict_and_reload(tmp_path):
     system = CartPole()
     actions, f = random_rollout(system, 300, 2)

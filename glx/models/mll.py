@@ -51,8 +51,13 @@ def log_marginal_likelihood(z: Tensor, y: Tensor, lengthscale: Tensor, outputsca
 
 
 #: rows of a batch evaluated together by ``mll_and_grad``: about four `N x N`
-#: float64 buffers per row are alive at once, kept under this many bytes
-CHUNK_BYTES = 512 * 2**20
+#: float64 buffers per row are alive at once, kept under this many bytes. Small
+#: chunks are faster, not only leaner: their buffers stay in cache, and past 32 MB
+#: glibc maps every buffer anew (each page then faults on first touch). One
+#: evaluation, 15 rows at N = 205 (the cart-pole's last fit): 16.5 ms in one batch,
+#: 12.0 ms in chunks of 4; 9 rows at N = 1500: 1.21 s with 512 MB chunks, 0.90 s
+#: row by row (one thread; the same numbers, bit for bit)
+CHUNK_BYTES = 8 * 2**20
 
 
 @torch.no_grad()

@@ -252,8 +252,8 @@ class SparseGPModel(ExactGPModel):
     Args:
         n_inducing: ``M``, inducing inputs per output (all training inputs while
             ``N <= M``: the exact GP).
-        Others as ``ExactGPModel`` (``fitter`` must be ``batched``; ``fit_starts``
-            counts the initial and the previous values only).
+        Others as ``ExactGPModel`` (``fitter`` must be ``batched``; past ``N = M``
+            ``fit_starts`` counts the initial and the previous values only).
     """
 
     def __init__(self, *, n_inducing: int = 256, **kwargs: Any) -> None:
@@ -272,6 +272,14 @@ class SparseGPModel(ExactGPModel):
     def _fit_batched(self, z: Tensor, ys: Tensor, initial: Hyper,
                      previous: Hyper | None) -> tuple[Hyper, FitOutcome]:
         m, d = ys.shape[0], z.shape[-1]
+        if len(z) <= self.n_inducing:
+            # every input inducing: the bound is eq. 3 (its trace term vanishes), so the
+            # exact GP's fit, whose closed-form gradient costs a few N^3 per evaluation
+            # against the bound's dozen (cheetah/run, 25 outputs, N = 246: 40 s -> 8 s)
+            hyper, outcome = super()._fit_batched(z, ys, initial, previous)
+            self._pending_inducing = torch.arange(len(z)).expand(m, -1).clone()
+            outcome.extra["n_inducing"] = len(z)
+            return hyper, outcome
         select = previous if previous is not None else initial
         inducing = greedy_inducing(z, *select[:2], self.n_inducing)
         pack = self._packed
