@@ -9,6 +9,7 @@ or infinite.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import torch
@@ -41,14 +42,23 @@ def minimize_batched(func: BatchFunc, x0: np.ndarray, bounds: Sequence[tuple[flo
         f[bad], g[bad] = NONFINITE, 0.0
         return f, g
 
-    # imported here: importing botorch (and with it gpytorch) takes about half a
-    # second, which building and checking a run's components need not wait for
-    from botorch.optim.batched_lbfgs_b import fmin_l_bfgs_b_batched
-
-    xs, fs, results = fmin_l_bfgs_b_batched(
+    xs, fs, results = batched_lbfgsb()(
         safe, x0, bounds=list(bounds), maxiter=maxiter, factr=None, ftol=ftol, pgtol=gtol,
         maxcor=maxcor, pass_batch_indices=True)
     fs = torch.from_numpy(np.asarray(fs, dtype=np.float64))
     fs = torch.where(torch.isfinite(fs) & (fs < NONFINITE / 2), fs,
                      torch.full_like(fs, float("inf")))
     return torch.from_numpy(xs), fs, results
+
+
+def batched_lbfgsb() -> Callable[..., Any]:
+    """botorch's ``fmin_l_bfgs_b_batched``, imported on first use.
+
+    Importing botorch (and with it gpytorch) takes about half a second, which building
+    and checking a run's components need not wait for; a run imports it once they are
+    built, before its first iteration (``glx.run``), so that the first fit's time
+    measures the fit, not the import.
+    """
+    from botorch.optim.batched_lbfgs_b import fmin_l_bfgs_b_batched
+
+    return fmin_l_bfgs_b_batched

@@ -25,6 +25,7 @@ from glx.evaluation import Evaluator, entropy_sum, predicted_path, segment_info,
 from glx.evaluation.diagnostics import fit_record
 from glx.methods.base import Method, Proposal, propose_or_fall_back
 from glx.models.base import DynamicsModel
+from glx.optim import batched_lbfgsb
 from glx.outputs import (
     CHECKPOINT,
     DATA,
@@ -102,6 +103,7 @@ def _run(cfg: DictConfig, output_dir: str | Path | None) -> list[Record]:
     out.write_config(cfg)
     description = RunDescription.of(system, method, cfg.system_name, int(cfg.n_iter))
     out.write_description(description)
+    batched_lbfgsb()  # the optimiser's import, here rather than in the first fit's time
     data, model, method_gen = _start_or_restore(cfg, out, system, model, ckpt)
     done = 0 if ckpt is None else int(ckpt["iteration"])
     logger = RunLogger(out, keep_before=None if ckpt is None else done + 1,

@@ -275,7 +275,7 @@ class SparseGPModel(ExactGPModel):
         if len(z) <= self.n_inducing:
             # every input inducing: the bound is eq. 3 (its trace term vanishes), so the
             # exact GP's fit, whose closed-form gradient costs a few N^3 per evaluation
-            # against the bound's dozen (cheetah/run, 25 outputs, N = 246: 40 s -> 8 s)
+            # against the bound's dozen (cheetah/run, 25 outputs, N = 246: 40 s -> 12 s)
             hyper, outcome = super()._fit_batched(z, ys, initial, previous)
             self._pending_inducing = torch.arange(len(z)).expand(m, -1).clone()
             outcome.extra["n_inducing"] = len(z)
