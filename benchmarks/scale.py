@@ -63,21 +63,23 @@ def one(system: str, model: str, n: int) -> dict:
         t = time.perf_counter()
         method.propose(mdl, sys_, torch.Generator().manual_seed(0))
         plan_s = time.perf_counter() - t
-    return {"system": system, "model": model, "n": n, "fit_s": fit_s, "plan_s": plan_s,
+    return {"system": system, "model": model, "n": n, "date": time.strftime("%Y-%m-%d"),
+            "fit_s": fit_s, "plan_s": plan_s,
             "total_s": fit_s + plan_s, "fit_iterations": report["iterations"],
             "peak_rss_mb": peak_rss_mb()}
 
 
 def table(rows: list[dict], system: str, heading: str | None = None) -> list[str]:
     out = [heading or f"## {system}", "",
-           "| N | model | fit s | one iGlob planning s | fit + plan s | peak RSS MB |",
-           "|---|---|---|---|---|---|"]
+           "| N | model | fit s | one iGlob planning s | fit + plan s | peak RSS MB | measured |",
+           "|---|---|---|---|---|---|---|"]
     for r in sorted((r for r in rows if r["system"] == system), key=lambda r: (r["n"], r["model"])):
+        date = r.get("date", "2026-12-16")
         if "skipped" in r:
-            out.append(f"| {r['n']} | {r['model']} | {r['skipped']} | | | |")
+            out.append(f"| {r['n']} | {r['model']} | {r['skipped']} | | | | {date} |")
         else:
             out.append(f"| {r['n']} | {r['model']} | {r['fit_s']:.1f} | {r['plan_s']:.1f} | "
-                       f"{r['total_s']:.1f} | {r['peak_rss_mb']:.0f} |")
+                       f"{r['total_s']:.1f} | {r['peak_rss_mb']:.0f} | {date} |")
     return [*out, ""]
 
 
@@ -91,6 +93,8 @@ def main() -> None:
     parser.add_argument("--one", nargs=3, metavar=("SYSTEM", "MODEL", "N"))
     parser.add_argument("--readme", type=Path, default=None,
                         help="also write the tables between the README's scale markers")
+    parser.add_argument("--note", default="",
+                        help="the conditions of the measurement, written under the tables")
     args = parser.parse_args()
     if args.one:
         print(json.dumps(one(args.one[0], args.one[1], int(args.one[2]))))
@@ -98,6 +102,7 @@ def main() -> None:
     saved = args.results.with_suffix(".json")
     rows = json.loads(saved.read_text()) if saved.is_file() else []
     env = {**os.environ, "MUJOCO_GL": "disable", "OMP_NUM_THREADS": "1"}
+    today = time.strftime("%Y-%m-%d")
     for system in args.systems:
         for model in args.models:
             for n in args.sizes:
@@ -112,23 +117,25 @@ def main() -> None:
                                           timeout=args.limit, check=True)
                     rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
                 except subprocess.TimeoutExpired:
-                    rows.append({"system": system, "model": model, "n": n,
+                    rows.append({"system": system, "model": model, "n": n, "date": today,
                                  "skipped": f"over {args.limit} s (not finished)"})
                 except subprocess.CalledProcessError as err:
-                    rows.append({"system": system, "model": model, "n": n,
+                    rows.append({"system": system, "model": model, "n": n, "date": today,
                                  "skipped": "failed: " + (err.stderr.strip().splitlines()
                                                           or [f"exit {err.returncode}"])[-1][:120]})
                 saved.write_text(json.dumps(rows, indent=1))
                 print(rows[-1], flush=True)
                 if "skipped" in rows[-1]:
                     break
+    dates = sorted({r.get("date", "2026-12-16") for r in rows})  # rows before dates: 12-16
     lines = ["# Scale: the exact and the sparse GP against N", "",
-             f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/scale.py` "
+             f"Measured {', '.join(dates)} with `python benchmarks/scale.py` "
              "(`--models` and `--sizes` choose the rows; a model's rows end where a size "
              f"ran past `--limit`) on this 2-core machine, one process per row (one "
              "thread): the refit on N points from the fit on N - rollout_length (as in a "
              "run), then one iGlob planning; sgpr with its default `model.n_inducing`.", "",
-             *(x for s in args.systems for x in table(rows, s))]
+             *(x for s in args.systems for x in table(rows, s)),
+             *([args.note, ""] if args.note else [])]
     args.results.write_text("\n".join(lines))
     if args.readme is not None:
         tables = [x for s in args.systems for x in table(rows, s, heading=f"**{s}**")]

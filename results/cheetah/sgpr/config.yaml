@@ -77,7 +77,7 @@ evaluation:
 seed: 0
 n_iter: 50
 rollout_length: 41
-resume: auto
+resume: false
 eval_initial: false
 progress: false
 torch_threads: 1

@@ -69,7 +69,7 @@ evaluation:
 seed: 5
 n_iter: 7
 rollout_length: 61
-resume: auto
+resume: false
 eval_initial: false
 progress: false
 torch_threads: 1
