@@ -49,9 +49,10 @@ def test_help_is_glx_own(tmp_path):
 
 
 def test_start_up_needs_no_gpytorch():
-    """gpytorch and botorch, slow to import, wait until a fit needs them
-    (``model.fitter=botorch`` or the first L-BFGS-B run). That models import no system
-    is ``test_structure.test_imports_only_go_down``'s."""
+    """gpytorch and botorch, slow to import, wait until a run's components are built and
+    checked (``glx.run`` then imports the L-BFGS-B port before its first iteration), so
+    that a refused configuration fails fast. That models import no system is
+    ``test_structure.test_imports_only_go_down``'s."""
     code = ("import sys, glx.models, glx.build, glx.run; "
             "print(sorted(m for m in ('gpytorch', 'botorch') if m in sys.modules))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

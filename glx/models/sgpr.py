@@ -13,7 +13,8 @@ of ``K_XX``, under the previous fit's hyperparameters; Burt, Rasmussen & van der
 
 * the fit maximises Titsias' (2009) bound
   ``F = log N(y | 0, Q + s2 I) - tr(K_XX - Q) / (2 s2)`` by the same batched L-BFGS-B
-  as the exact fit (``glx.optim``); with ``Z = X`` it is eq. 3;
+  as the exact fit (``glx.optim``), its gradient by hand (``titsias_bound_and_grad``);
+  with ``Z = X`` it is eq. 3, and while ``N <= M`` the fit is the exact GP's;
 * prediction: ``mu(z) = k(z, Z) A^-1 K_ZX y / s2`` and
   ``cov(a, b) = k(a, b) - k(a, Z) (K_ZZ^-1 - A^-1) k(Z, b)`` with
   ``A = K_ZZ + K_ZX K_XZ / s2`` (the optimal variational posterior), held in the exact
@@ -133,9 +134,10 @@ def titsias_bound(z: Tensor, y: Tensor, inducing: Tensor, log_params: Tensor) ->
 
 def _sq_dist_grad(w: Tensor, a: Tensor, b: Tensor) -> Tensor:
     """``sum_ij w_ij (a_id - b_jd)^2`` per problem and dimension, `b x D`, from
-    ``w`` `b x A x B` and scaled inputs ``a`` `b x A x D`, ``b`` `b x B x D`: the
-    gradient of ``sum_ij w_ij k_ij / k_ij`` ... in a log length-scale, by the
-    expansion (two reductions and one product, never a `b x A x B x D` tensor)."""
+    ``w`` `b x A x B` and scaled inputs ``a`` `b x A x D`, ``b`` `b x B x D`: a kernel
+    block's share of the gradient in the log length-scales, with ``w`` the bound's
+    derivative in each kernel entry times the entry. By the expansion
+    ``|a|^2 + |b|^2 - 2 a.b`` (two reductions and one product, never `b x A x B x D`)."""
     return ((a * a) * w.sum(-1)[..., None]).sum(-2) + ((b * b) * w.sum(-2)[..., None]).sum(-2) \
         - 2.0 * (a * (w @ b)).sum(-2)
 
@@ -162,8 +164,8 @@ def titsias_bound_and_grad(z: Tensor, y: Tensor, inducing: Tensor,
     ``log sf2`` and itself times the squared scaled difference in ``log l_d``.
     Why by hand: autograd's backward of the bound took twice its forward through its
     triangular solves and products; here the data enter through three `M x N x M`
-    products (``phi``, ``S`` and ``X_P phi``), everything else is `M x M`. At N = 1500,
-    M = 256, 25 outputs, one thread: 1.8 s with autograd, 0.5 s by hand (and a whole
+    products (``phi``, ``S`` and ``X_P phi``), the rest is `M x M` or elementwise. At
+    N = 1500, M = 256, 25 outputs, one thread: 1.95 s with autograd, 0.45 s by hand (and a whole
     cheetah/run refit at N = 1000 from 44 s to 14 s, ``benchmarks/results/scale.md``).
 
     Returns:
@@ -188,7 +190,7 @@ def _kernels(z: Tensor, inducing: Tensor, log_params: Tensor) -> tuple[Tensor, .
     zs, _, sq = centre(z[None] / e[:, None, :d])
     rows = torch.arange(len(log_params))[:, None]
     zi, si = zs[rows, inducing], sq[rows, inducing]
-    # b x M x N, in place (each elementwise pass over it is a tenth of the evaluation)
+    # b x M x N, in place (no autograd here)
     k_zx = se_cross_kernel_log(zi, zs.transpose(-1, -2), sq[:, None, :],
                                log_params[:, d, None, None])
     k_zz = se_kernel(zi, si, e[:, d])
