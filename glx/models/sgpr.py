@@ -166,7 +166,7 @@ def titsias_bound_and_grad(z: Tensor, y: Tensor, inducing: Tensor,
     triangular solves and products; here the data enter through three `M x N x M`
     products (``phi``, ``S`` and ``X_P phi``), the rest is `M x M` or elementwise. At
     N = 1500, M = 256, 25 outputs, one thread: 1.95 s with autograd, 0.45 s by hand (and a whole
-    cheetah/run refit at N = 1000 from 44 s to 14 s, ``benchmarks/results/scale.md``).
+    cheetah/run refit at N = 1000 from 44 s to 15 s, ``benchmarks/results/scale.md``).
 
     Returns:
         ``(F, dF/dlog_params)``: `b` and `b x (D+2)`; NaN where a factor does not exist.
