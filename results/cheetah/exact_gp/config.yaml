@@ -1,0 +1,83 @@
+system:
+  _target_: glx.systems.DmcSystem
+  task: cheetah/run
+  seed: 0
+  velocity_limit:
+    rootx: 5.43
+    rootz: 5.14
+    rooty: 12.5
+    bthigh: 35.2
+    bshin: 42.8
+    bfoot: 38.1
+    fthigh: 34.0
+    fshin: 39.7
+    ffoot: 34.0
+  exclude_joints: []
+  slide_limit: 1.0
+  box_low: null
+  box_high: null
+  grid_dims: null
+  grid_bins: 10
+system_name: dmc:cheetah/run
+model:
+  _target_: glx.models.ExactGPModel
+  target: next
+  drop_invariant: false
+  lengthscale_bounds:
+  - 0.05
+  - 50.0
+  outputscale_bounds:
+  - 0.001
+  - 1000.0
+  noise_bounds:
+  - 1.0e-06
+  - 0.1
+  fit_maxiter: 500
+  fitter: batched
+  fit_starts: 3
+  fit_warm_above: 500
+method:
+  _target_: glx.methods.IGlob
+  planner:
+    _target_: glx.planning.LbfgsbPlanner
+    restarts: 8
+    maxiter: 200
+    ftol: 1.0e-09
+    gtol: 1.0e-06
+    maxcor: 10
+    least_squares: lm
+    lm_restarts: 8
+    lm_maxiter: 100
+    lm_ftol: 1.0e-10
+  M: 31
+  T: 10
+  Q: 1.0
+  R: 0.01
+  Q_T: 10.0
+planner:
+  _target_: glx.planning.LbfgsbPlanner
+  restarts: 8
+  maxiter: 200
+  ftol: 1.0e-09
+  gtol: 1.0e-06
+  maxcor: 10
+  least_squares: lm
+  lm_restarts: 8
+  lm_maxiter: 100
+  lm_ftol: 1.0e-10
+evaluation:
+  n_onestep: 1000
+  longterm_steps: 10
+  n_trajectories: 4
+  trajectory_length: 60
+  starts_per_trajectory: 10
+  seed: 2022
+  mape_eps: 1.0e-06
+seed: 0
+n_iter: 50
+rollout_length: 41
+resume: true
+eval_initial: false
+progress: false
+torch_threads: 1
+objective: onestep_score
