@@ -27,6 +27,8 @@ from readme_blocks import replace_block
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = {"exact_gp": [], "sgpr": ["model=sgpr"]}
+#: the date of rows saved before rows carried theirs
+UNDATED = "2026-12-16"
 
 
 def system_overrides(system: str) -> list[str]:
@@ -74,7 +76,7 @@ def table(rows: list[dict], system: str, heading: str | None = None) -> list[str
            "| N | model | fit s | one iGlob planning s | fit + plan s | peak RSS MB | measured |",
            "|---|---|---|---|---|---|---|"]
     for r in sorted((r for r in rows if r["system"] == system), key=lambda r: (r["n"], r["model"])):
-        date = r.get("date", "2026-12-16")
+        date = r.get("date", UNDATED)
         if "skipped" in r:
             out.append(f"| {r['n']} | {r['model']} | {r['skipped']} | | | | {date} |")
         else:
@@ -127,7 +129,7 @@ def main() -> None:
                 print(rows[-1], flush=True)
                 if "skipped" in rows[-1]:
                     break
-    dates = sorted({r.get("date", "2026-12-16") for r in rows})  # rows before dates: 12-16
+    dates = sorted({r.get("date", UNDATED) for r in rows})
     lines = ["# Scale: the exact and the sparse GP against N", "",
              f"Measured {', '.join(dates)} with `python benchmarks/scale.py` "
              "(`--models` and `--sizes` choose the rows; a model's rows end where a size "
