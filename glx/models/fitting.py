@@ -30,6 +30,20 @@ H = TypeVar("H")
 Hyper = tuple[torch.Tensor, torch.Tensor, torch.Tensor]
 
 
+def in_row_chunks(fn: Callable[..., tuple[torch.Tensor, ...]], rows: int,
+                  *batched: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    """``fn(*batched)`` on at most ``rows`` rows at a time, its outputs concatenated.
+
+    For a fit's objective whose rows (outputs x starts) are independent problems: the
+    chunk bounds the buffers alive at once (``mll.CHUNK_BYTES``, ``sgpr.CHUNK_BYTES``).
+    """
+    n = len(batched[0])
+    if n <= rows:
+        return fn(*batched)
+    parts = [fn(*(t[i:i + rows] for t in batched)) for i in range(0, n, rows)]
+    return tuple(torch.cat(p) for p in zip(*parts, strict=True))
+
+
 class FitStatus(StrEnum):
     """How a hyperparameter fit ended (after botorch's ``OptimizationStatus``).
 

@@ -20,7 +20,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from glx.models.fitting import FitStatus
+from glx.models.fitting import FitStatus, in_row_chunks
 from glx.models.kernels import se_train_kernel
 from glx.optim import minimize_batched
 from glx.types import DTYPE
@@ -80,11 +80,11 @@ def mll_and_grad(z: Tensor, y: Tensor, log_params: Tensor) -> tuple[Tensor, Tens
     """
     n = z.shape[-2]
     rows = max(1, CHUNK_BYTES // (4 * 8 * n * n))
-    if len(y) > rows:
-        parts = [mll_and_grad(z, y[i:i + rows], log_params[i:i + rows])
-                 for i in range(0, len(y), rows)]
-        return torch.cat([p[0] for p in parts]), torch.cat([p[1] for p in parts])
-    d = z.shape[-1]
+    return in_row_chunks(lambda y_, p_: _mll_and_grad_rows(z, y_, p_), rows, y, log_params)
+
+
+def _mll_and_grad_rows(z: Tensor, y: Tensor, log_params: Tensor) -> tuple[Tensor, Tensor]:
+    n, d = z.shape[-2], z.shape[-1]
     e = log_params.exp()
     ls, sf2, sn2 = e[:, :d], e[:, d], e[:, d + 1]
     k, zs = se_train_kernel(z, ls, sf2)  # K_se, in place under no_grad

@@ -34,7 +34,7 @@ import torch
 from torch import Tensor
 
 from glx.models.exact_gp import ExactGPModel
-from glx.models.fitting import FitOutcome, FitStatus, Hyper
+from glx.models.fitting import FitOutcome, FitStatus, Hyper, in_row_chunks
 from glx.models.kernels import centre, se_cross_kernel, se_cross_kernel_log, se_kernel
 from glx.models.predictor import ExactPredictor
 from glx.optim import minimize_batched
@@ -171,15 +171,9 @@ def titsias_bound_and_grad(z: Tensor, y: Tensor, inducing: Tensor,
     Returns:
         ``(F, dF/dlog_params)``: `b` and `b x (D+2)`; NaN where a factor does not exist.
     """
-    n, d = z.shape
-    m_points = inducing.shape[1]
-    chunk = max(1, CHUNK_BYTES // (8 * m_points * n))
-    if len(y) > chunk:
-        parts = [titsias_bound_and_grad(z, y[i:i + chunk], inducing[i:i + chunk],
-                                        log_params[i:i + chunk])
-                 for i in range(0, len(y), chunk)]
-        return torch.cat([p[0] for p in parts]), torch.cat([p[1] for p in parts])
-    return _bound_and_grad(z, y, inducing, log_params)
+    chunk = max(1, CHUNK_BYTES // (8 * inducing.shape[1] * len(z)))
+    return in_row_chunks(lambda y_, i_, p_: _bound_and_grad(z, y_, i_, p_), chunk,
+                         y, inducing, log_params)
 
 
 def _kernels(z: Tensor, inducing: Tensor, log_params: Tensor) -> tuple[Tensor, ...]:
