@@ -118,6 +118,14 @@ class ExactPredictor:
         return self.x_scaled.transpose(-1, -2).contiguous()
 
     @cached_property
+    def _neg_center(self) -> Tensor:
+        return -self.center
+
+    @cached_property
+    def _alpha_rows(self) -> Tensor:
+        return self.alpha[:, None, :]
+
+    @cached_property
     def _x_sq3(self) -> Tensor:
         return self.x_sq[:, None, :]
 
@@ -138,7 +146,7 @@ class ExactPredictor:
 
         Returns ``(mean m x B, latent var m x B or None, zs, k, v, positive)``.
         """
-        zs = torch.addcmul(-self.center, z[None], self._weight3)  # m x B x D
+        zs = torch.addcmul(self._neg_center, z[None], self._weight3)  # m x B x D
         k = se_cross_kernel_log(zs, self._x_scaled_t, self._x_sq3,
                                 self._log_outputscale3)  # eq. 2, m x B x N
         mean = torch.bmm(k, self._alpha3)[..., 0]
@@ -164,7 +172,7 @@ class ExactPredictor:
 
     def covariance_points(self, z: Tensor) -> CovariancePoints:
         """The terms of ``covariance`` for inputs ``z`` (`... x P x D`), differentiable."""
-        zs = torch.addcmul(-self.center, z[..., None, :, :], self._weight3)  # ... m x P x D
+        zs = torch.addcmul(self._neg_center, z[..., None, :, :], self._weight3)  # ... m x P x D
         sq = (zs * zs).sum(-1)
         kx = se_cross_kernel(self.x_scaled, self.x_sq, zs, sq, self.outputscale)  # m x N x P
         return CovariancePoints(zs, sq, self._chol_inv @ kx)
@@ -193,16 +201,19 @@ class ExactPredictor:
         d_f = f0.shape[-1]
         f, jac = f0, f0.new_zeros(b, d_f, horizon * d_u)
         states, jacobians = [f0], [jac]
+        inputs = _inputs(f0, actions)
+        eye_delta = torch.diag(delta) if delta is not None else None
         for t in range(horizon):
-            z = torch.cat([f, actions[:, t]], dim=-1)
+            z = inputs[t]
+            z[:, :d_f] = f
             mean, _, zs, k, _, _ = self._forward(z, variance=False)
-            c = k.mul_(self.alpha[:, None, :])
+            c = k.mul_(self._alpha_rows)
             dzs = torch.baddbmm(zs * -mean[..., None], c, self.x_scaled)  # m x b x D
             grad = (dzs * self._weight3).transpose(0, 1)  # b x m x D
             step = grad[..., :d_f]
             nxt = mean.transpose(0, 1)
             if delta is not None:
-                step = step + torch.diag(delta)
+                step = step + eye_delta
                 nxt = nxt + f * delta
             jac = torch.bmm(step, jac)
             jac[..., t * d_u:(t + 1) * d_u] += grad[..., d_f:]
@@ -230,6 +241,22 @@ class ExactPredictor:
         return (dzs * self._weight3).sum(0)
 
 
+def _inputs(f0: Tensor, actions: Tensor) -> Tensor:
+    """The rollout's GP inputs ``(x_t, u_t)`` as one `H x b x (d_f + d_u)` buffer with
+    the actions filled in; each step writes its state into row ``t``.
+
+    Why: a step is bound by its op count, and ``torch.cat([f, u_t])`` was its most
+    expensive op (torch.profiler, b = 8, N = 205); one copy into a buffer is cheaper.
+    With the gathers ``solve_bounded`` no longer makes while every restart runs: four
+    cart-pole steering solves 2.09 s -> 1.96 s (median of 3 alternating runs), the same
+    numbers bit for bit.
+    """
+    b, horizon, d_u = actions.shape
+    inputs = actions.new_empty(horizon, b, f0.shape[-1] + d_u)
+    inputs[..., f0.shape[-1]:] = actions.transpose(0, 1)
+    return inputs
+
+
 class _Rollout(torch.autograd.Function):
     """A whole mean rollout with its gradient by hand-written backpropagation in time.
 
@@ -246,8 +273,10 @@ class _Rollout(torch.autograd.Function):
     def forward(ctx, f0: Tensor, actions: Tensor, pred: ExactPredictor,
                 delta: Tensor | None, variance: bool):
         f, states, variances, saved = f0, [f0], [], []
+        inputs, d_f = _inputs(f0, actions), f0.shape[-1]
         for t in range(actions.shape[1]):
-            z = torch.cat([f, actions[:, t]], dim=-1)
+            z = inputs[t]
+            z[:, :d_f] = f
             mean, var, zs, k, v, positive = pred._forward(z, variance)
             nxt = mean.transpose(0, 1)
             if delta is not None:

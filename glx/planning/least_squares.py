@@ -105,16 +105,20 @@ def solve_bounded(residuals: Residuals, x0: Tensor, lower: Tensor, upper: Tensor
         idx = running.nonzero().flatten()
         if not len(idx):
             break
-        g = torch.einsum("bmn,bm->bn", jac[idx], r[idx])
-        projected = x[idx] - torch.maximum(torch.minimum(x[idx] - g, upper), lower)
-        flat = projected.abs().amax(-1) <= gtol * (1 + cost[idx])
-        trial, predicted = _step(r[idx], jac[idx], x[idx], lower, upper, lam[idx])
+        # the running rows; while every restart runs, the tensors themselves (a gather
+        # per tensor and iteration was 5-10 % of an iteration)
+        r_i, jac_i, x_i, cost_i, lam_i = ((r, jac, x, cost, lam) if len(idx) == b else
+                                          (r[idx], jac[idx], x[idx], cost[idx], lam[idx]))
+        g = torch.einsum("bmn,bm->bn", jac_i, r_i)
+        projected = x_i - torch.maximum(torch.minimum(x_i - g, upper), lower)
+        flat = projected.abs().amax(-1) <= gtol * (1 + cost_i)
+        trial, predicted = _step(r_i, jac_i, x_i, lower, upper, lam_i)
         r_new, jac_new = residuals(trial)
         cost_new = (r_new * r_new).sum(-1)
-        gain = 0.5 * (cost[idx] - cost_new)
+        gain = 0.5 * (cost_i - cost_new)
         rho = gain / predicted.clamp_min(1e-300)
         accept = torch.isfinite(cost_new) & (gain > 0) & (rho > 1e-4)
-        small = accept & (gain * 2 <= ftol * cost[idx])
+        small = accept & (gain * 2 <= ftol * cost_i)
         iterations[idx] += 1
         a = idx[accept]
         x[a], r[a], jac[a], cost[a] = trial[accept], r_new[accept], jac_new[accept], \
