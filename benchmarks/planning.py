@@ -38,7 +38,9 @@ ROOT = Path(__file__).resolve().parents[1]
 LM_STARTS = (1, 2, 4, 8)
 #: further LM variants: name -> planner options
 LM_VARIANTS = {"lm8_ftol1e-8": {"lm_restarts": 8, "lm_ftol": 1e-8},
-               "lm16": {"lm_restarts": 16}, "lm16_ftol1e-8": {"lm_restarts": 16, "lm_ftol": 1e-8}}
+               "lm16": {"lm_restarts": 16}, "lm16_ftol1e-8": {"lm_restarts": 16, "lm_ftol": 1e-8},
+               # what the iteration budget buys (the default is 100 per start)
+               "lm8_maxiter30": {"lm_maxiter": 30}, "lm8_maxiter300": {"lm_maxiter": 300}}
 ROWS: list[dict[str, Any]] = []
 
 
@@ -112,16 +114,18 @@ def _med(values: list[float]) -> str:
 
 def steer_table(rows: list[dict[str, Any]]) -> list[str]:
     names = ["lbfgsb8", *(f"lm{k}" for k in LM_STARTS), *LM_VARIANTS]
-    out = ["| system | problems | solver | median s | median cost / L-BFGS-B's | worse than "
-           "L-BFGS-B by > 1e-6 (share) | best cost / L-BFGS-B's (worst problem) |",
-           "|---|---|---|---|---|---|---|"]
+    out = ["| system | problems | solver | median s | median iterations (slowest start) | "
+           "median cost / L-BFGS-B's | worse than L-BFGS-B by > 1e-6 (share) | "
+           "best cost / L-BFGS-B's (worst problem) |",
+           "|---|---|---|---|---|---|---|---|"]
     for system in sorted({r["system"] for r in rows}):
         sel = [r for r in rows if r["system"] == system]
         for name in [n for n in names if all(n in r for r in sel)]:
             ratio = [r[name]["cost"] / r["lbfgsb8"]["cost"] for r in sel]
             worse = sum(x > 1 + 1e-6 for x in ratio) / len(ratio)
+            slowest = _med([max(r[name]["iterations"]) for r in sel])
             out.append(f"| {system} | {len(sel)} | {name} | {_med([r[name]['time'] for r in sel])} "
-                       f"| {_med(ratio)} | {worse:.2f} | {max(ratio):.6g} |")
+                       f"| {slowest} | {_med(ratio)} | {worse:.2f} | {max(ratio):.6g} |")
     return out
 
 

@@ -1,11 +1,13 @@
 """Box-bounded nonlinear least squares, batched over restarts: projected Levenberg-Marquardt.
 
 Why by hand: steering (eqs. 14, 18) is a sum of squares of residuals whose Jacobian
-the model gives exactly (forward mode through the mean rollout). Gauss-Newton steps
-on that structure converge in a few dozen iterations where L-BFGS-B, which sees
-only the gradient, takes 60-120 per restart; scipy's ``least_squares`` solves one
-problem at a time in Python, where every function call is a whole rollout, while
-here all restarts share each batched call. Measured in ``benchmarks/planning.py``
+the model gives exactly (forward mode through the mean rollout). On the 3-link
+reacher's steering problems Gauss-Newton steps converge in a median 23 iterations
+(slowest of 8 starts) where L-BFGS-B, which sees only the gradient, takes 93; on the
+cart-pole's 40-step swings they take about as many as L-BFGS-B, and half the problems
+reach the 100-iteration cap. scipy's ``least_squares`` solves one problem at a time in
+Python, where every function call is a whole rollout, while here all restarts share
+each batched call. Measured in ``benchmarks/planning.py``
 (``benchmarks/results/planning.md``).
 
 The method (Nielsen's damping update; the active-set projection of projected
