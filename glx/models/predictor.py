@@ -245,11 +245,11 @@ def _inputs(f0: Tensor, actions: Tensor) -> Tensor:
     """The rollout's GP inputs ``(x_t, u_t)`` as one `H x b x (d_f + d_u)` buffer with
     the actions filled in; each step writes its state into row ``t``.
 
-    Why: a step is bound by its op count, and ``torch.cat([f, u_t])`` was its most
-    expensive op (torch.profiler, b = 8, N = 205); one copy into a buffer is cheaper.
-    With the gathers ``solve_bounded`` no longer makes while every restart runs: four
-    cart-pole steering solves 2.09 s -> 1.96 s (median of 3 alternating runs), the same
-    numbers bit for bit.
+    Why: a step is bound by its op count, and a ``torch.cat([f, u_t])`` per step was its
+    costliest op (torch.profiler, b = 8, N = 205); one copy into a buffer is cheaper.
+    Together with the gathers ``solve_bounded`` skips while every restart runs, four
+    cart-pole steering solves went from 2.09 s to 1.96 s (median of 3 alternating runs),
+    the same numbers bit for bit.
     """
     b, horizon, d_u = actions.shape
     inputs = actions.new_empty(horizon, b, f0.shape[-1] + d_u)

@@ -107,8 +107,8 @@ def solve_bounded(residuals: Residuals, x0: Tensor, lower: Tensor, upper: Tensor
         idx = running.nonzero().flatten()
         if not len(idx):
             break
-        # the running rows; while every restart runs, the tensors themselves (a gather
-        # per tensor and iteration was 5-10 % of an iteration)
+        # the running rows; while every restart runs, the tensors themselves (no gathers:
+        # a step is bound by its op count, see glx.models.predictor._inputs)
         r_i, jac_i, x_i, cost_i, lam_i = ((r, jac, x, cost, lam) if len(idx) == b else
                                           (r[idx], jac[idx], x[idx], cost[idx], lam[idx]))
         g = torch.einsum("bmn,bm->bn", jac_i, r_i)
