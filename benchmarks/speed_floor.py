@@ -179,7 +179,8 @@ def one_run(method: str, seed: int, out: Path) -> dict[str, Any]:
 def rollout_times(run_dir: Path) -> dict[str, float]:
     """ms of one steering residual evaluation (the M-step mean rollout with its Jacobian,
     ``DynamicsModel.mean_rollout_jacobian``) on the run's last model, from 1 and 8 starts
-    (median of 7 repeats of 20 calls); empty for a method that does not steer."""
+    (median of 7 repeats of 20 calls), and its torch operations per step (torch.profiler);
+    empty for a method that does not steer."""
     system, model, cfg = glx.load_run(run_dir)
     if "M" not in cfg.method or cfg.method._target_.endswith("Reach"):
         return {}
@@ -197,6 +198,10 @@ def rollout_times(run_dir: Path) -> dict[str, float]:
             times.append((time.perf_counter() - t) / 20)
         out[f"rollout_ms_{b}"] = 1e3 * statistics.median(times)
     out["M"] = int(cfg.method.M)
+    with torch.profiler.profile() as prof:  # torch ops per step (views included)
+        model.mean_rollout_jacobian(f0, u)
+    top = [e for e in prof.events() if e.cpu_parent is None]
+    out["ops_per_step"] = len(top) / int(cfg.method.M)
     return out
 
 
@@ -276,7 +281,9 @@ def main() -> None:
         "(the mean rollout of M steps with its Jacobian in the actions) on each run's last "
         "model: " + "; ".join(
             f"{m} (M = {by[m][0]['M']}) {cell(by[m], 'rollout_ms_1')} ms from one start, "
-            f"{cell(by[m], 'rollout_ms_8')} ms from 8" for m in steering) + ".", "",
+            f"{cell(by[m], 'rollout_ms_8')} ms from 8, "
+            f"{med(r['ops_per_step'] for r in by[m]):.0f} torch operations a step (views "
+            "included)" for m in steering) + ".", "",
               "The fit from the previous fit alone (`model.fit_warm_above=0`), on the same "
               "data: " + "; ".join(
                   f"{m} {cell(by[m], 'fit_warm')} s, eq. 3 (summed over the run's fits) lower by "
