@@ -171,7 +171,9 @@ def one_run(method: str, seed: int, out: Path) -> dict[str, Any]:
     row["floor"] = (row["in_loop"] - row["plan_default"] - row.get("steer_default", 0.0)
                     - row["fit_solve_default"] + row["plan_alone"]
                     + row.get("steer_alone", 0.0) + row["fit_solve_alone"])
-    row.update(rollout_times(run_dir))
+    if row.get("steer_problems"):
+        row.update(rollout_times(run_dir))
+    row["measured"] = time.strftime("%Y-%m-%d")  # the results file is dated by its runs
     saved.write_text(json.dumps(row))
     return row
 
@@ -179,11 +181,8 @@ def one_run(method: str, seed: int, out: Path) -> dict[str, Any]:
 def rollout_times(run_dir: Path) -> dict[str, float]:
     """ms of one steering residual evaluation (the M-step mean rollout with its Jacobian,
     ``DynamicsModel.mean_rollout_jacobian``) on the run's last model, from 1 and 8 starts
-    (median of 7 repeats of 20 calls), and its torch operations per step (torch.profiler);
-    empty for a method that does not steer."""
+    (median of 7 repeats of 20 calls), and its torch operations per step (torch.profiler)."""
     system, model, cfg = glx.load_run(run_dir)
-    if "M" not in cfg.method or cfg.method._target_.endswith("Reach"):
-        return {}
     gen = torch.Generator().manual_seed(0)
     out = {}
     for b in (1, 8):
@@ -238,17 +237,21 @@ def main() -> None:
             print(method, seed, {k: round(v, 3) for k, v in row.items()
                                  if isinstance(v, float)}, flush=True)
     med = statistics.median
+    defaults = glx.compose()
+    starts = (f"planning: {defaults.planner.restarts} L-BFGS-B and "
+              f"{defaults.planner.lm_restarts} Levenberg-Marquardt starts; the fit: "
+              f"{defaults.model.fit_starts} per output")
 
     def cell(rs: list[dict], key: str) -> str:
         values = [r[key] for r in rs if r.get(key) is not None]
         return f"{med(values):.2f}" if values else "-"
 
     lines = ["# What the restarts cost (cart-pole)", "",
-             f"Measured {time.strftime('%Y-%m-%d')}, one thread: `python "
+             f"Measured {', '.join(sorted({r['measured'] for r in rows}))}, one thread: `python "
              f"benchmarks/speed_floor.py --methods {' '.join(args.methods)} --seeds "
              f"{' '.join(map(str, args.seeds))}`. Each run with the default settings; every "
-             "problem it posed solved again from its winning start alone (planning: 8 "
-             "starts by default; the fit: 3 per output). **Floor** = the run's in-loop "
+             f"problem it posed solved again from its winning start alone ({starts}). "
+             "**Floor** = the run's in-loop "
              "seconds with each problem's time replaced by its winner-alone time: an "
              "oracle (it knows which start wins) that no choice of starts can beat with "
              "these solvers; floor / in-loop comes from one process, so this machine's drift "
@@ -276,7 +279,8 @@ def main() -> None:
     by = {m: [r for r in rows if r["method"] == m] for m in args.methods}
     steering = [m for m in args.methods if any("steer_default" in r for r in by[m])]
     lines += ["", "Of which steering (eqs. 14, 18; Levenberg-Marquardt): " + "; ".join(
-        f"{m} {cell(by[m], 'steer_default')} s with 8 starts, {cell(by[m], 'steer_alone')} s "
+        f"{m} {cell(by[m], 'steer_default')} s with {defaults.planner.lm_restarts} starts, "
+        f"{cell(by[m], 'steer_alone')} s "
         "from the winner alone" for m in steering) + ". One steering residual evaluation "
         "(the mean rollout of M steps with its Jacobian in the actions) on each run's last "
         "model: " + "; ".join(
