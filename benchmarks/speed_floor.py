@@ -36,10 +36,14 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from paper_stack import OUT as PAPER_STACK_OUT
+from paper_stack import stack_dir, stack_phases
 
 import glx
 import glx.models.exact_gp as exact_gp
+from glx.methods.catalog import method_names
 from glx.models import ExactGPModel
+from glx.outputs import PHASES
 from glx.planning import LbfgsbPlanner
 from glx.planning.base import SumOfSquares
 from glx.planning.lbfgsb import _starts
@@ -116,8 +120,6 @@ _maximise_mll = exact_gp.maximise_mll
 
 def _timed_maximise_mll(z, y, starts, bounds, **kw):
     """The fit's L-BFGS-B (timed), then each output's winning start alone (timed)."""
-    if getattr(_timed_maximise_mll, "warm_copy", False):  # FloorModel's twin: not logged
-        return _maximise_mll(z, y, starts, bounds, **kw)
     t = time.perf_counter()
     res = _maximise_mll(z, y, starts, bounds, **kw)
     _add("fit_solve_default", time.perf_counter() - t)
@@ -137,13 +139,13 @@ class FloorModel(ExactGPModel):
         start = time.perf_counter()
         twin = copy.copy(self)  # a fit rebinds the attributes it sets: the run's model stays
         twin.fit_warm_above = 0
-        _timed_maximise_mll.warm_copy = True
+        exact_gp.maximise_mll = _maximise_mll  # the twin's solve: neither timed nor re-solved
         try:
             t = time.perf_counter()
             warm = ExactGPModel.fit(twin, f, u, f_next)
             _add("fit_warm", time.perf_counter() - t)
         finally:
-            _timed_maximise_mll.warm_copy = False
+            exact_gp.maximise_mll = _timed_maximise_mll
         _add("fit_extra", time.perf_counter() - start)
         report = super().fit(f, u, f_next)
         _add("fit_warm_mll_gap", report["mll"] - warm["mll"])
@@ -161,8 +163,7 @@ def one_run(method: str, seed: int, out: Path) -> dict[str, Any]:
                        "model._target_=__main__.FloorModel"])
     records = run(cfg, run_dir)
     row = {"method": method, "seed": seed, **LOG,
-           **{p: sum(float(r.time.get(p, 0.0)) for r in records)
-              for p in ("fit", "plan", "execute", "evaluate")}}
+           **{p: sum(float(r.time.get(p, 0.0)) for r in records) for p in PHASES}}
     # the run's own seconds: the re-solves ran inside its timed fit and plan phases
     row["fit"] -= row["fit_solve_alone"] + row["fit_extra"]
     row["plan"] -= row["plan_alone"] + row.get("steer_alone", 0.0)
@@ -208,20 +209,19 @@ def _ratio(values: list[float]) -> str:
     return f"{statistics.median(values):.1f}× ({min(values):.1f}-{max(values):.1f})"
 
 
-def stack_in_loop(stack_dir: Path, method: str, seed: int) -> float | None:
-    path = stack_dir / f"{method}_s{seed}.json"
-    if not path.is_file():
-        return None
-    r = json.loads(path.read_text())
-    return sum(r[f"time_{k}_total"] for k in ("fit", "plan", "execute", "eval"))
+def stack_in_loop(run_dir: Path, method: str, seed: int) -> float | None:
+    """The stack's in-loop seconds on (method, seed), where paper_stack.py left a run."""
+    path = run_dir / f"{method}_s{seed}.json"
+    return stack_phases(path)["in_loop"] if path.is_file() else None
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--methods", nargs="+", default=["sepa", "iglob"])
+    parser.add_argument("--methods", nargs="+", default=["sepa", "iglob"],
+                        choices=[m for m in method_names() if m != "random"])
     parser.add_argument("--seeds", type=int, nargs="+", default=[201, 202, 203])
     parser.add_argument("--stack-dir", type=Path,
-                        default=ROOT / "outputs/benchmarks/paper_stack/stack_1_limited-memory")
+                        default=stack_dir(PAPER_STACK_OUT, "1", "limited-memory"))
     parser.add_argument("--out", type=Path, default=ROOT / "outputs/benchmarks/speed_floor")
     parser.add_argument("--results", type=Path,
                         default=ROOT / "benchmarks/results/speed_floor.md")
