@@ -34,6 +34,8 @@ CASES: dict[str, list[str]] = {
     **{f"cartpole_{m}": [f"method={m}", "n_iter=2"]
        for m in ("random", "sepa", "info", "glob", "iglob")},
     "cartpole_iglob_delta": ["method=iglob", "n_iter=2", "model.target=delta"],
+    # N <= M throughout: the sparse GP is the exact GP (compare with cartpole_iglob)
+    "cartpole_iglob_sgpr": ["method=iglob", "n_iter=2", "model=sgpr"],
     "cartpole_sepa_drop": ["method=sepa", "n_iter=1", "model.drop_invariant=true"],
     "cartpole_glob_botorch": ["method=glob", "n_iter=1", "model.fitter=botorch"],
     "reacher2_iglob": ["system=reacher2", "method=iglob", "n_iter=1"],

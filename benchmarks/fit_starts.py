@@ -20,7 +20,7 @@ import torch
 
 import glx
 from glx.build import build
-from glx.run import thread_limits
+from glx.threads import thread_limits
 
 ROOT = Path(__file__).resolve().parents[1]
 

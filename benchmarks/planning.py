@@ -32,7 +32,8 @@ import torch
 import glx
 from glx.planning import LbfgsbPlanner
 from glx.planning.base import Objective, PlanResult, SumOfSquares
-from glx.run import run, thread_limits
+from glx.run import run
+from glx.threads import thread_limits
 
 ROOT = Path(__file__).resolve().parents[1]
 LM_STARTS = (1, 2, 4, 8)

@@ -43,8 +43,8 @@ def one(system: str, model: str, n: int) -> dict:
 
     import glx
     from glx.build import build
-    from glx.run import thread_limits
     from glx.runlog import peak_rss_mb
+    from glx.threads import thread_limits
 
     with thread_limits(1):
         cfg = glx.compose([*system_overrides(system), "method=iglob", *MODELS[model]])

@@ -6,8 +6,6 @@ defaults:
   - model: exact_gp
   - planner: lbfgsb
   - method: iglob
-  # a method's horizons on a system where they differ from its own file's (Table 1)
-  - optional horizons: ${method}_${system}
   - override hydra/help: glx   # `python -m glx --help` (conf/hydra/help/glx.yaml)
 
 seed: 0

@@ -63,11 +63,6 @@ def build(cfg: DictConfig) -> Components:
     system: System = _make(cfg, "system")
     model: DynamicsModel = _make(cfg, "model", **model_kwargs(system))
     method: Method = _make(cfg, "method")
-    if method.rollout_length != int(cfg.rollout_length):
-        raise UsageError(
-            f"method {cfg.method._target_} executes {method.rollout_length} actions per "
-            f"iteration but every method on this system must execute rollout_length="
-            f"{cfg.rollout_length} (Table 1); check the method's horizons")
     try:
         evaluator = Evaluator(system, **cfg.evaluation)
     except ValueError as err:

@@ -37,9 +37,8 @@ class EvaluationConfig:
 class GlxConfig:
     """A run: the four component groups and the loop settings.
 
-    A method's horizons (Table 1) are its own keys (``method.M``, ``method.T``): the
-    method's file holds the values for systems of 41 samples per iteration, and
-    ``conf/horizons/<method>_<system>.yaml`` those that differ on one system.
+    A method's horizons (Table 1) are its own keys (``method.M``, ``method.T``), derived
+    from ``rollout_length`` by the method's class where they are left unset.
     """
 
     system: Any = MISSING

@@ -104,6 +104,21 @@ class Paths:
 
     FIELDS = ("iteration", "segment_start", "executed", "predicted", "planned", "target")
 
+    def add(self, iteration: int, *, executed: Tensor, predicted: Tensor,
+            planned: Tensor | None = None, target: Tensor | None = None,
+            segment_start: int | None = None) -> None:
+        """One iteration's row, in box coordinates: the ``executed`` and ``predicted``
+        paths `(H+1) x d_box`, the method's ``planned`` segment `S x d_box` and its
+        ``target`` `d_box` (``None``: the method has none, stored as NaN) and where its
+        informative segment starts (``None``: -1)."""
+        nan = torch.full((1, executed.shape[-1]), float("nan"), dtype=DTYPE)
+        self.iteration.append(int(iteration))
+        self.segment_start.append(-1 if segment_start is None else int(segment_start))
+        self.executed.append(executed.detach().numpy())
+        self.predicted.append(predicted.detach().numpy())
+        self.planned.append((nan if planned is None else planned.detach()).numpy())
+        self.target.append((nan[0] if target is None else target.detach()).numpy())
+
     def keep_before(self, iteration: int) -> Paths:
         rows = [i for i, it in enumerate(self.iteration) if it < iteration]
         return Paths(*([getattr(self, f)[i] for i in rows] for f in self.FIELDS))

@@ -1,9 +1,17 @@
-"""glx's own exceptions: a refusal before any work, a failed plan, an interrupted run.
+"""glx's own exceptions: a refusal before any work, a numerical failure, an interrupted run.
 
 The signal handling that raises ``RunInterrupted`` lives in ``glx.signals``.
+
+**What falls back and what crashes.** The fit and the planner keep a run alive where a
+computation gives no usable number (``numerical_errors``: no positive-definite factor,
+every start of a problem non-finite) and say so in the records; any other exception —
+a ``TypeError`` in a new objective, a wrong shape — is a bug, and it ends the run with
+its traceback (``run.json``: ``failed``; the data collected so far are kept).
 """
 
 from __future__ import annotations
+
+import sys
 
 
 class UsageError(ValueError):
@@ -31,5 +39,31 @@ class RunInterrupted(Exception):
         return 128 + self.signum
 
 
-class PlanningError(RuntimeError):
+class NumericalError(ArithmeticError):
+    """A computation gave no usable number: no start of a problem reached a finite value,
+    no jitter gave a positive-definite factor."""
+
+
+class PlanningError(NumericalError):
     """No restart of a planning problem ended at a finite objective value."""
+
+
+#: the numerical exceptions of libraries glx may run under, by module: caught only where
+#: that module is loaded (it cannot have raised otherwise), so none is imported for it
+_LIBRARY_ERRORS = {"linear_operator.utils.errors": ("NotPSDError", "NanError"),
+                   "botorch.exceptions.errors": ("ModelFittingError",)}
+
+
+def numerical_errors() -> tuple[type[Exception], ...]:
+    """The exceptions that mean a numerical failure, which the fit and the planner fall
+    back on: ``ArithmeticError`` (``NumericalError``, ``FloatingPointError``,
+    ``OverflowError``, ...), torch's ``LinAlgError`` (a Cholesky factor that does not
+    exist), GPyTorch's ``NotPSDError`` and ``NanError``, and botorch's
+    ``ModelFittingError`` (every attempt of ``fit_gpytorch_mll`` failed)."""
+    import torch
+
+    found: list[type[Exception]] = [ArithmeticError, torch.linalg.LinAlgError]
+    for module, names in _LIBRARY_ERRORS.items():
+        loaded = sys.modules.get(module)
+        found += [getattr(loaded, n) for n in names if hasattr(loaded, n)]
+    return tuple(found)

@@ -266,8 +266,8 @@ class RunDir:
         return self.path.is_dir() and any(p.name != HYDRA and p.suffix != ".log"
                                           for p in self.path.iterdir())
 
-    def paths(self) -> Paths | None:
-        """``paths.npz`` (``None`` for a run that wrote none)."""
+    def trajectories(self) -> Paths | None:
+        """Where each iteration went (``paths.npz``; ``None`` for a run that wrote none)."""
         from glx.data import Paths
 
         return Paths.load(self / PATHS) if (self / PATHS).is_file() else None

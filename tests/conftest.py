@@ -9,8 +9,7 @@ from pathlib import Path
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
-from hydra.utils import instantiate
-from omegaconf import DictConfig, open_dict
+from omegaconf import DictConfig
 
 import glx  # noqa: F401  (registers the typed config schema)
 
@@ -18,10 +17,10 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 torch.set_num_threads(1)  # glx's run default: the GP matrices are too small to thread
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
-# A loop small enough for a test: 8 actions per iteration (every method's horizons
-# are shrunk to add up to that, see shrink_horizons), tiny evaluation sets and a
-# short planner.
-ROLLOUT = 8
+# A loop small enough for a test: 12 actions per iteration (every method derives its
+# horizons from it: the global-local methods keep the paper's T = 10 and steer for the
+# rest), tiny evaluation sets and a short planner.
+ROLLOUT = 12
 SHRINK = [
     "n_iter=2", f"rollout_length={ROLLOUT}",
     "evaluation.n_onestep=64", "evaluation.longterm_steps=3", "evaluation.n_trajectories=2",
@@ -31,40 +30,11 @@ SHRINK = [
 ]
 
 
-def shrink_horizons(cfg: DictConfig, rollout_length: int = ROLLOUT) -> None:
-    """Set the method's horizons so it executes ``rollout_length`` actions.
-
-    Works for any method without a table of them: a method with a local phase
-    (``T``) and a steering phase (``M``) keeps ``T = 3``; ``M`` (or ``T`` alone)
-    takes up the rest, found by building the method once with ``M = 1``.
-    """
-    method = cfg.method
-    keys = [k for k in ("M", "T") if k in method]
-    if not keys:
-        return
-    with open_dict(cfg):
-        if keys == ["M", "T"]:
-            method.T = 3
-        grow = "M" if "M" in keys else "T"
-        method[grow] = 1
-        try:  # the method alone (its planner stays a config): a bad planner is the run's
-            built = instantiate(method, _recursive_=False).rollout_length
-        except Exception:  # a config a test expects to be refused: leave it to the run
-            return
-        method[grow] = 1 + rollout_length - built
-
-
 def compose_cfg(overrides: list[str] = (), shrink: bool = True) -> DictConfig:
-    """The config of ``python -m glx <overrides>``; with ``shrink``, sized for a test.
-
-    Overrides of the method's own horizons (``method.M=...``) win over the shrink.
-    """
-    overrides = list(overrides)
+    """The config of ``python -m glx <overrides>``; with ``shrink``, sized for a test."""
     with initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
-        cfg = compose(config_name="config", overrides=(SHRINK if shrink else []) + overrides)
-    if shrink and not any(o.startswith(("method.M=", "method.T=")) for o in overrides):
-        shrink_horizons(cfg, int(cfg.rollout_length))
-    return cfg
+        return compose(config_name="config",
+                       overrides=(SHRINK if shrink else []) + list(overrides))
 
 
 @pytest.fixture

@@ -18,8 +18,8 @@ from glx.outputs import RunDir
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "MUJOCO_GL": "disable", "OMP_NUM_THREADS": "1"}
-# shrunk settings for the command line (the method's horizons summing to 8 actions)
-SMALL = [*SHRINK, "method=iglob", "method.M=5", "method.T=3"]
+# shrunk settings for the command line (iGlob's M follows: 12 - 3 = 9 steering steps)
+SMALL = [*SHRINK, "method=iglob", "method.T=3"]
 
 
 def _glx(*args: str, cwd: Path) -> subprocess.CompletedProcess:
@@ -64,7 +64,8 @@ def test_resume_by_run_dir_reads_the_runs_own_overrides(tmp_path):
     assert more.returncode == 0, more.stderr[-2000:]
     assert [r.iteration for r in RunDir(tmp_path / "run").records()] == [1, 2]
     saved = OmegaConf.load(tmp_path / "run" / "config.yaml")
-    assert saved.n_iter == 2 and saved.method.M == 5  # the first launch's settings
+    assert saved.n_iter == 2 and saved.method.T == 3 and saved.method.M == 9  # the first
+    # launch's settings, its derived horizon written in
 
 
 def test_system_step_takes_one_state(tmp_path):

@@ -152,3 +152,18 @@ def test_every_method_on_every_system(method, system_name, tmp_path):
     if proposals[0].target is not None:
         assert proposals[0].target.shape == (system.d_x,)
         assert torch.equal(proposals[0].target, proposals[1].target)
+
+
+@pytest.mark.parametrize("rollout_length", [20, 100])
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("system_name", ["cartpole", "reacher3"])
+def test_any_rollout_length_runs_every_method(method, system_name, rollout_length, tmp_path):
+    """``rollout_length`` alone sets every method's horizons (none is stored per system):
+    one iteration of the loop runs and executes that many actions."""
+    from glx.run import run
+
+    cfg = compose_cfg([f"system={system_name}", f"method={method}", "n_iter=1",
+                       f"rollout_length={rollout_length}", "planner.maxiter=3",
+                       "planner.lm_maxiter=3"])
+    (record,) = run(cfg, tmp_path)
+    assert record.n_samples == 2 * rollout_length and record.execute["steps"] == rollout_length

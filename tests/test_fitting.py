@@ -52,7 +52,11 @@ def _fit(result="fitted", outcome=None):
 
 
 def _raises():
-    raise RuntimeError("boom")
+    raise torch.linalg.LinAlgError("boom")
+
+
+def _bug():
+    raise TypeError("unsupported operand type(s) for +: 'Tensor' and 'str'")
 
 
 def test_a_fit_that_works_is_used():
@@ -70,8 +74,32 @@ def test_a_fit_that_raises_falls_back(caplog, previous, used):
         outcome, fallback = fit_with_fallback(_raises, model.apply, initial="initial",
                                               previous=previous, n_train=5)
     assert model.used == [used] and fallback == used
-    assert outcome == FitOutcome(FitStatus.FAILED, "RuntimeError: boom", 0)
-    assert f"fit on N=5 failed (RuntimeError: boom); using the {used}" in caplog.text
+    name = torch.linalg.LinAlgError.__name__  # torch's class is _LinAlgError
+    assert outcome == FitOutcome(FitStatus.FAILED, f"{name}: boom", 0)
+    assert f"fit on N=5 failed ({name}: boom); using the {used}" in caplog.text
+
+
+@pytest.mark.parametrize("error", [
+    "from gpytorch.utils.errors import NotPSDError; raise NotPSDError('not PSD')",
+    "from botorch.exceptions.errors import ModelFittingError; raise ModelFittingError('all')",
+    "from glx.errors import NumericalError; raise NumericalError('no finite start')",
+    "raise FloatingPointError('overflow')"])
+def test_every_numerical_failure_falls_back(error):
+    def fails():
+        exec(error)
+
+    model = _Model()
+    outcome, fallback = fit_with_fallback(fails, model.apply, initial="initial",
+                                          previous=None, n_train=5)
+    assert outcome.status == FitStatus.FAILED and fallback == "initial"
+
+
+def test_a_bug_in_the_fit_is_no_fallback_but_raises():
+    """A programming error must not pass for a numerical failure (a silently random run)."""
+    model = _Model()
+    with pytest.raises(TypeError, match="unsupported operand"):
+        fit_with_fallback(_bug, model.apply, initial="initial", previous="previous", n_train=5)
+    assert model.used == []
 
 
 def test_no_factor_falls_back_to_the_previous_fit_keeping_the_fits_own_keys():

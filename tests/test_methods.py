@@ -72,10 +72,15 @@ def test_paper_horizons_are_consistent_for_every_method():
         assert meth.rollout_length == 41 == cfg.rollout_length
 
 
-def test_horizons_are_overridable(small_cfg):
-    cfg = small_cfg("method=iglob", "method.M=6", "method.T=2")
-    meth = instantiate(cfg.method)
-    assert (meth.M, meth.T) == (6, 2)
+def test_horizons_are_overridable_and_the_other_follows(small_cfg):
+    """Either horizon may be set (rollout_length = 12 here); the other follows, and both
+    may be set where they add up."""
+    for overrides, expected in [(["method.M=6"], (6, 6)), (["method.T=2"], (10, 2)),
+                                (["method.M=7", "method.T=5"], (7, 5))]:
+        meth = instantiate(small_cfg("method=iglob", *overrides).method)
+        assert (meth.M, meth.T, meth.rollout_length) == (*expected, 12), overrides
+    glob = instantiate(small_cfg("method=glob", "method.T=4").method)
+    assert (glob.M, glob.T) == (7, 4)  # Glob executes u* besides: 7 + 1 + 4
 
 
 class _RecordingPlanner(Planner):
@@ -101,12 +106,14 @@ def test_sepa_and_glob_apply_u_star_after_steering_and_glob_explores_from_x_m1(s
     from glx.planning import trajectory_entropy
     _, system, model, _, gen = _fitted(small_cfg, "random")
     nb = len(system.box_names)
-    for cls, kwargs in ((Sepa, {"M": 7}), (Glob, {"M": 4, "T": 3})):
+    for cls, kwargs in ((Sepa, {}), (Glob, {"T": 3})):
         planner = _RecordingPlanner()
-        proposal = cls(planner=planner, **kwargs).propose(model, system, gen)
+        method = cls(rollout_length=8, planner=planner, **kwargs)
+        proposal = method.propose(model, system, gen)
         (_, point), (_, steer) = planner.calls[:2]
         u_star = point[nb:]
-        M = kwargs["M"]
+        M = method.M
+        assert M == (7 if cls is Sepa else 4)  # 8 - 1, and 8 - 1 - 3
         torch.testing.assert_close(proposal.actions[:M], steer.reshape(M, -1))
         torch.testing.assert_close(proposal.actions[M], u_star)
         torch.testing.assert_close(proposal.target, system.from_box(point[:nb]))
@@ -125,7 +132,7 @@ def test_iglob_steers_to_the_start_of_its_informative_trajectory(small_cfg):
     _, system, model, _, gen = _fitted(small_cfg, "random")
     nb = len(system.box_names)
     planner = _RecordingPlanner()
-    method = IGlob(planner=planner, M=5, T=3)
+    method = IGlob(rollout_length=8, planner=planner, M=5)
     proposal = method.propose(model, system, gen)
     (_, traj), (steer_objective, steer) = planner.calls
     x_bar = system.from_box(traj[:nb])

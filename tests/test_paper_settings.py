@@ -11,6 +11,7 @@ import math
 import pytest
 import torch
 from conftest import compose_cfg
+from hydra.utils import instantiate
 
 from glx.build import build
 
@@ -49,14 +50,17 @@ PAPER = {
 @pytest.mark.parametrize("system", sorted(TABLE_1))
 @pytest.mark.parametrize("method", ["sepa", "info", "glob", "iglob"])
 def test_table_1_horizons(system, method):
+    """The defaults derive Table 1's horizons from each system's rollout length alone."""
     cfg = compose_cfg([f"system={system}", f"method={method}"], shrink=False)
+    built = instantiate(cfg.method)
     for key, value in TABLE_1[system][method].items():
-        assert cfg.method[key] == value, (system, method, key)
+        assert getattr(built, key) == value, (system, method, key)
+    assert built.resolved_settings() == TABLE_1[system][method]
     # every method collects the same number of samples per iteration (§IV.A)
     per_iteration = 41 if system == "cartpole" else 61
-    assert cfg.rollout_length == per_iteration
-    assert compose_cfg([f"system={system}", "method=random"], shrink=False).method[
-        "rollout_length"] == per_iteration
+    assert cfg.rollout_length == built.rollout_length == per_iteration
+    assert instantiate(compose_cfg([f"system={system}", "method=random"],
+                                   shrink=False).method).rollout_length == per_iteration
 
 
 @pytest.mark.parametrize("name", sorted(PAPER))

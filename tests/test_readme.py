@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from conftest import ROLLOUT
 from omegaconf import OmegaConf, open_dict
 
 from glx.models import DynamicsModel
@@ -36,9 +37,9 @@ def test_readme_model_runs_in_the_loop_and_reloads(linear_module, small_cfg, tmp
     with open_dict(cfg):
         cfg.model = OmegaConf.create({"_target_": "readme_models.LinearModel", "ridge": 1e-6})
     records = run(cfg, output_dir=tmp_path / "run")
-    assert len(records) == 1 and records[0].n_samples == 16
+    assert len(records) == 1 and records[0].n_samples == 2 * ROLLOUT
     loaded = DynamicsModel.load(tmp_path / "run" / "model.pt")
-    assert type(loaded).__name__ == "LinearModel" and loaded.n_train == 16
+    assert type(loaded).__name__ == "LinearModel" and loaded.n_train == 2 * ROLLOUT
     f, u = torch.randn(4, 5, dtype=torch.float64), torch.randn(4, 1, dtype=torch.float64)
     import glx
     _, model, _ = glx.load_run(tmp_path / "run")

@@ -14,10 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from conftest import ROLLOUT as L
 from conftest import SHRINK, compose_cfg, read_metrics
 
 from glx.errors import UsageError
-from glx.outputs import MACHINE_KEYS
+from glx.outputs import DATA, MACHINE_KEYS, RunDir
 from glx.run import run
 
 ENV = {**os.environ, "MUJOCO_GL": "disable"}
@@ -201,7 +202,7 @@ def test_a_signal_saves_prints_the_resume_command_and_exits(tmp_path, signum):
     done = read_metrics(out / "metrics.jsonl")
     data = np.load(out / "data.npz")
     # every rollout of a completed iteration is in data.npz (and maybe the next one's)
-    assert np.bincount(data["iteration"])[: len(done) + 1].tolist() == [8] * (len(done) + 1)
+    assert np.bincount(data["iteration"])[: len(done) + 1].tolist() == [L] * (len(done) + 1)
     assert list((out / "tb").glob("events.out.tfevents.*"))
 
 
@@ -238,7 +239,7 @@ def test_a_fit_that_raises_falls_back_to_the_previous_hyperparameters(small_cfg,
     assert fits[1]["lengthscale"] == fits[0]["lengthscale"]
     assert fits[0]["fallback"] is None and fits[2]["fallback"] is None
     assert all(np.isfinite(r.onestep_rmse["thetadot"]) for r in records)
-    assert np.bincount(_data(tmp_path)["iteration"]).tolist() == [8, 8, 8, 8]
+    assert np.bincount(_data(tmp_path)["iteration"]).tolist() == [L] * 4
     lines = read_metrics(tmp_path / "metrics.jsonl")
     assert lines[1]["fit"]["fallback"] == "previous"
 
@@ -251,7 +252,7 @@ def test_the_first_fit_failing_falls_back_to_the_initial_hyperparameters(small_c
     def first_fails(*args, **kwargs):
         calls[0] += 1
         if calls[0] == 1:
-            raise RuntimeError("boom")
+            raise torch.linalg.LinAlgError("boom")
         return real(*args, **kwargs)
 
     monkeypatch.setattr(eg, "maximise_mll", first_fails)
@@ -303,14 +304,16 @@ def test_a_kernel_beyond_any_jitter_uses_the_previous_fit(small_cfg, tmp_path, m
     assert records[1].fit["outputscale"] == records[0].fit["outputscale"]
 
 
-@pytest.mark.parametrize("fault", ["nan", "raise"])
+@pytest.mark.parametrize("fault", ["nan", "linalg"])
 def test_planning_with_no_finite_restart_falls_back_to_random_actions(small_cfg, tmp_path,
                                                                       monkeypatch, fault):
+    """A numerical failure of every restart (a NaN objective, a Cholesky factor that does
+    not exist) leaves the iteration to random actions, and the records say so."""
     import glx.methods.planned as planned
 
     def broken(model, f0, actions):
-        if fault == "raise":
-            raise RuntimeError("objective exploded")
+        if fault == "linalg":
+            raise torch.linalg.LinAlgError("the covariance is not positive definite")
         return torch.full((len(f0),), float("nan"), dtype=torch.float64) + 0 * actions.sum()
 
     monkeypatch.setattr(planned, "trajectory_entropy", broken)
@@ -318,8 +321,49 @@ def test_planning_with_no_finite_restart_falls_back_to_random_actions(small_cfg,
     for r in records:
         assert r.plan["fallback"].startswith("random: none of the 2 restarts")
     data = _data(tmp_path)
-    assert np.bincount(data["iteration"]).tolist() == [8, 8, 8]
+    assert np.bincount(data["iteration"]).tolist() == [L] * 3
     assert np.all(np.abs(data["u"]) <= 3.5)
+
+
+def test_a_bug_in_an_objective_crashes_the_run_and_keeps_the_data(small_cfg, tmp_path,
+                                                                  monkeypatch):
+    """A ``TypeError`` in an objective is no numerical failure: it is not turned into failed
+    restarts and random actions, but ends the run with its traceback, ``run.json`` saying
+    ``failed``, every transition collected so far saved."""
+    import glx.methods.planned as planned
+
+    def buggy(model, f0, actions):
+        return model.entropy(f0, actions[:, 0]) * None  # a slip in a new objective
+
+    monkeypatch.setattr(planned, "trajectory_entropy", buggy)
+    with pytest.raises(TypeError):
+        run(small_cfg("method=iglob", "n_iter=2"), output_dir=tmp_path)
+    description = RunDir(tmp_path).description()
+    assert description.status == "failed" and description.message.startswith("TypeError")
+    assert np.bincount(_data(tmp_path)["iteration"]).tolist() == [L]  # D_init kept
+
+
+def test_a_bug_in_a_method_ends_the_command_with_its_traceback(tmp_path):
+    """From the command line: nonzero exit status, the traceback on stderr, run.json
+    ``failed`` (a user's method in a module of their own, through ``--config-dir``, whose
+    objective raises inside the planner)."""
+    (tmp_path / "mymethods.py").write_text(
+        "from glx.methods import Info\n\n"
+        "class BrokenInfo(Info):  # its objective multiplies by None\n"
+        "    def __init__(self, **kwargs):\n"
+        "        super().__init__(**kwargs)\n"
+        "        self.score = lambda model, f, u: model.entropy(f, u[:, 0]) * None\n")
+    (tmp_path / "conf" / "method").mkdir(parents=True)
+    (tmp_path / "conf" / "method" / "broken.yaml").write_text(
+        "defaults:\n  - info\n  - _self_\n_target_: mymethods.BrokenInfo\n")
+    env = {**os.environ, "MUJOCO_GL": "disable", "PYTHONPATH": str(tmp_path)}
+    proc = subprocess.run([sys.executable, "-m", "glx", "--config-dir", str(tmp_path / "conf"),
+                           *SHRINK, "method=broken", f"hydra.run.dir={tmp_path / 'run'}"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode != 0
+    assert "Traceback" in proc.stderr and "TypeError" in proc.stderr, proc.stderr[-2000:]
+    assert RunDir(tmp_path / "run").description().status == "failed"
+    assert (tmp_path / "run" / DATA).is_file()
 
 
 def test_the_best_finite_restart_wins_when_some_are_not_finite():
@@ -350,7 +394,7 @@ def test_a_non_finite_simulator_state_ends_the_rollout_and_keeps_what_came_befor
     def diverges(self, x, u):
         calls[0] += len(x) == 1  # rollouts from x0 (the evaluator steps batches)
         nxt = real(self, x, u)
-        if calls[0] == 8 + 5 and len(x) == 1:  # the 5th step of iteration 1's rollout
+        if calls[0] == L + 5 and len(x) == 1:  # the 5th step of iteration 1's rollout
             nxt = torch.full_like(nxt, float("nan"))
         return nxt
 
@@ -358,11 +402,11 @@ def test_a_non_finite_simulator_state_ends_the_rollout_and_keeps_what_came_befor
     faulty = tmp_path / "faulty"
     records = run(small_cfg("method=random", "n_iter=2"), output_dir=faulty)
     assert records[0].execute == {"steps": 4, "stopped": True}
-    assert records[1].execute == {"steps": 8, "stopped": False}
+    assert records[1].execute == {"steps": L, "stopped": False}
     data, reference = _data(faulty), _data(clean)
-    assert np.bincount(data["iteration"]).tolist() == [8, 4, 8]
-    _assert_prefix(data, reference, 8 + 4)  # D_init and the 4 transitions before the fault
-    assert np.isfinite(data["x_next"]).all() and records[0].n_samples == 12
+    assert np.bincount(data["iteration"]).tolist() == [L, 4, L]
+    _assert_prefix(data, reference, L + 4)  # D_init and the 4 transitions before the fault
+    assert np.isfinite(data["x_next"]).all() and records[0].n_samples == L + 4
     assert records[0].fit["status"] != "failed"  # refitted on what was kept
 
 
@@ -431,7 +475,7 @@ def test_hparams_hold_every_setting_from_the_first_iteration(small_cfg, tmp_path
     assert settings["system_name"] == "cartpole"
     assert settings["method._target_"] == "glx.methods.IGlob"
     assert settings["method.Q_T"] == 7.0 and settings["planner.restarts"] == 3.0
-    assert settings["method.M"] == cfg.method.M and "model.fit_starts" in settings
+    assert settings["method.M"] == 2.0 and "model.fit_starts" in settings  # derived: 12 - 10
     assert "method.planner.restarts" not in settings
     assert "onestep_rmse/thetadot" in metrics and "exploration_ratio" in metrics
     assert ended and len(records) == 2

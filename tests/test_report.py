@@ -37,7 +37,7 @@ def sweep(tmp_path_factory):
     """A real multirun: method.M x method.T x seed; two of the four (M, T) pairs do not
     add up to the rollout length, so their four jobs fail."""
     root = tmp_path_factory.mktemp("sweep")
-    proc = _sweep("method=iglob", "seed=0,1", "method.M=5,4", "method.T=3,4",
+    proc = _sweep("method=iglob", "seed=0,1", "method.M=9,8", "method.T=3,4",
                 f"hydra.sweep.dir={root}", cwd=root)
     assert proc.returncode != 0  # Hydra reports the failed jobs after the others ran
     return root
@@ -47,7 +47,7 @@ def test_report_groups_by_the_settings_that_differ_and_lists_failures(sweep, tmp
     report_main([str(sweep), "--out", str(tmp_path), "--mark", "1:a marked iteration"])
     summary = json.loads((tmp_path / "summary.json").read_text())
     groups = summary["cartpole"]
-    assert set(groups) == {"iglob (method.M=4, method.T=4)", "iglob (method.M=5, method.T=3)"}
+    assert set(groups) == {"iglob (method.M=8, method.T=4)", "iglob (method.M=9, method.T=3)"}
     for g in groups.values():
         assert g["seeds"] == 2 and g["iteration"] == 2  # an int, not a mean/std pair
         # the group's mean is the mean over its runs' final records
@@ -59,11 +59,11 @@ def test_report_groups_by_the_settings_that_differ_and_lists_failures(sweep, tmp
             statistics.stdev(finals))
     failed = summary["jobs"]["failed"]
     assert len(failed) == 4 and all("glx: error" in f["message"] for f in failed)
-    assert all("actions per iteration" in f["message"] for f in failed)
+    assert all("do not add up" in f["message"] for f in failed)
     text = (tmp_path / "report.md").read_text()
     assert "4 complete, 0 incomplete, 4 failed" in text
     assert "Iteration 1 is marked in the figures: a marked iteration" in text
-    assert "## Time per run" in text and "iglob (method.M=4, method.T=4)" in text
+    assert "## Time per run" in text and "iglob (method.M=8, method.T=4)" in text
     with (tmp_path / "final.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert {r["metric"] for r in rows} >= {"onestep_rmse", "longterm_mape", "exploration_ratio"}

@@ -11,6 +11,7 @@ import sys
 import numpy as np
 import pytest
 import torch
+from conftest import ROLLOUT as L
 from conftest import read_metrics
 
 from glx.build import build
@@ -37,23 +38,23 @@ def test_run_writes_every_output(small_cfg, tmp_path, method):
         assert KEYS <= set(r) and _finite(r)
         assert set(r["time"]) == {"fit", "plan", "execute", "evaluate"}
         assert set(r["onestep_rmse"]) == {"y", "ydot", "sin_theta", "cos_theta", "thetadot"}
-    assert [r["n_samples"] for r in lines] == [16, 24]
+    assert [r["n_samples"] for r in lines] == [2 * L, 3 * L]
     data = np.load(tmp_path / "data.npz")
-    assert data["x"].shape == (24, 4) and data["u"].shape == (24, 1)
-    assert np.bincount(data["iteration"]).tolist() == [8, 8, 8]
+    assert data["x"].shape == (3 * L, 4) and data["u"].shape == (3 * L, 1)
+    assert np.bincount(data["iteration"]).tolist() == [L, L, L]
     # consecutive transitions of one rollout chain up; every rollout starts at x0
-    assert np.allclose(data["x"][1:8], data["x_next"][:7])
-    assert np.allclose(data["x"][[0, 8, 16]], 0.0)
+    assert np.allclose(data["x"][1:L], data["x_next"][:L - 1])
+    assert np.allclose(data["x"][[0, L, 2 * L]], 0.0)
     assert list((tmp_path / "tb").glob("events.out.tfevents.*"))
     model = DynamicsModel.load(tmp_path / "model.pt")
-    assert model.n_train == 24
+    assert model.n_train == 3 * L
     # paths.npz: one row per iteration, the executed path being data.npz's rollout
     paths = np.load(tmp_path / "paths.npz")
     assert paths["iteration"].tolist() == [1, 2]
-    assert paths["executed"].shape == (2, 9, 4) == paths["predicted"].shape
+    assert paths["executed"].shape == (2, L + 1, 4) == paths["predicted"].shape
     for row, it in enumerate((1, 2)):
         xs = data["x"][data["iteration"] == it]
-        assert np.allclose(paths["executed"][row, :8], xs)  # cart-pole: box = state
+        assert np.allclose(paths["executed"][row, :L], xs)  # cart-pole: box = state
         assert np.allclose(paths["predicted"][row, 0], xs[0])  # the model's rollout from x0
     if method == "iglob":
         plan = lines[-1]["plan"]
@@ -116,7 +117,7 @@ def test_load_run_gives_back_the_system_model_and_config(small_cfg, tmp_path):
     system, model, cfg = glx.load_run(tmp_path)
     assert isinstance(system, CartPole) and cfg.method._target_ == "glx.methods.Sepa"
     data = np.load(tmp_path / "data.npz")
-    assert model.n_train == len(data["u"]) == 16
+    assert model.n_train == len(data["u"]) == 2 * L
     # the loaded model is the one the run scored: its one-step RMSE is reproduced
     _, _, _, evaluator = build(cfg)
     assert evaluator.onestep(model)[0] == read_metrics(tmp_path / "metrics.jsonl")[-1][
@@ -136,7 +137,7 @@ def test_target_distance_ignores_dimensions_the_model_ignores(small_cfg, tmp_pat
                   output_dir=tmp_path)
     plan = records[0].plan
     data = np.load(tmp_path / "data.npz")
-    states = torch.from_numpy(np.concatenate([data["x"][8:9], data["x_next"][8:]]))
+    states = torch.from_numpy(np.concatenate([data["x"][L:L + 1], data["x_next"][L:]]))
     from glx.systems import CartPole
     sys_ = CartPole()
     target = sys_.from_box(torch.tensor([plan["target"][n] for n in sys_.box_names]))
@@ -172,7 +173,7 @@ def test_a_method_returning_the_wrong_number_of_actions_is_stopped(small_cfg, tm
     from glx.methods.base import Proposal
     monkeypatch.setattr(Random, "propose", lambda self, model, system, gen: Proposal(
         actions=torch.zeros(3, 1, dtype=torch.float64)))
-    with pytest.raises(RuntimeError, match="expected \\(8, 1\\)"):
+    with pytest.raises(RuntimeError, match=f"expected \\({L}, 1\\)"):
         run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path)
     assert (tmp_path / "config.yaml").exists() and not (tmp_path / "metrics.jsonl").exists()
-    assert np.load(tmp_path / "data.npz")["x"].shape == (8, 4)  # D_init is kept
+    assert np.load(tmp_path / "data.npz")["x"].shape == (L, 4)  # D_init is kept

@@ -13,7 +13,7 @@ from test_contracts import _system_overrides
 from torch.distributions import MultivariateNormal
 
 from glx.build import build, model_kwargs
-from glx.models import DynamicsModel, ExactGPModel, SparseGPModel, sgpr
+from glx.models import DynamicsModel, ExactGPModel, SparseGPModel, mll, sgpr
 from glx.models.sgpr import greedy_inducing, titsias_bound
 from glx.systems import CartPole
 
@@ -104,16 +104,34 @@ def _fitted_pair(noise=(1e-4, 0.1), n=100):
     return system, exact, sparse, gen
 
 
-def test_with_every_input_inducing_it_is_the_exact_gp():
-    """Up to K_ZZ's jitter (1e-10 of the signal variance; the formulas converge to the
-    exact posterior as it goes to zero), with a noise floor that keeps K well posed."""
-    system, exact, sparse, gen = _fitted_pair(noise=(1e-3, 0.1))
-    sparse._set_hyperparameters(exact.lengthscale, exact.outputscale, exact.noise)
+def test_the_variational_predictor_with_every_input_inducing_is_the_exact_posterior():
+    """``sparse_predictor`` with Z = X against the exact predictor: equal up to K_ZZ's
+    jitter (1e-10 of the signal variance; the formulas converge to the exact posterior
+    as it goes to zero), with a noise floor that keeps K well posed."""
+    system, exact, _, gen = _fitted_pair(noise=(1e-3, 0.1))
+    f, u, _ = exact.train_data
+    tf = exact.input_transform
+    pred = sgpr.sparse_predictor(
+        torch.cat([f, u], -1), exact.gp_targets(), torch.arange(len(f)).expand(5, -1),
+        tf.full_lengthscale(exact.lengthscale), exact.outputscale, exact.noise,
+        input_scale=tf.scale, output_scale=exact.outcome_transform.scale,
+        bound=torch.zeros(5, dtype=D))
+    z = torch.cat([system.features(system.sample_states(30, gen)),
+                   system.sample_actions(30, gen)], -1)
+    for a, b in zip(exact.predictor(z), pred(z), strict=True):
+        torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-4)
+
+
+def test_while_every_input_is_inducing_it_predicts_as_the_exact_gp():
+    """N <= M: the sparse model is the exact GP, its predictor the exact one: the same
+    operations, so the same numbers bit for bit."""
+    system, exact, sparse, gen = _fitted_pair()
+    assert type(sparse.predictor) is type(exact.predictor)
     x, u = system.features(system.sample_states(30, gen)), system.sample_actions(30, gen)
     for a, b in zip(exact.predict(x, u), sparse.predict(x, u), strict=True):
-        torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-4)
-    assert float(sparse.predictor.log_likelihood.sum()) == pytest.approx(
-        float(exact.predictor.log_likelihood.sum()), rel=1e-6)
+        assert torch.equal(a, b)
+    states = [m.mean_rollout(x[:3], u[None, :4].expand(3, -1, -1))[0] for m in (exact, sparse)]
+    assert torch.equal(*states)
 
 
 def test_while_every_input_is_inducing_the_fit_is_the_exact_gps():
@@ -152,13 +170,13 @@ def test_refit_starts_as_the_exact_gps(options, n_starts, monkeypatch):
     model = SparseGPModel(**{**model_kwargs(system), **options}, n_inducing=30)
     model.fit(f[:-1], actions, f[1:])
     seen = []
-    original = sgpr.minimize_batched
+    original = mll.minimize_batched
 
     def counting(func, x0, *args, **kwargs):
         seen.append(len(x0))
         return original(func, x0, *args, **kwargs)
 
-    monkeypatch.setattr(sgpr, "minimize_batched", counting)
+    monkeypatch.setattr(mll, "minimize_batched", counting)
     second = model.fit(f[:-1], actions, f[1:])
     assert seen == [5 * n_starts]
     assert set(second["best_start"]) <= ({1} if n_starts == 1 else {0, 1})
@@ -171,8 +189,9 @@ def test_the_jitter_on_k_zz_is_recorded():
     model = SparseGPModel(**model_kwargs(system), n_inducing=10)
     report = model.fit(f[:-1], actions, f[1:])
     assert report["jitter"] == pytest.approx(1e-10 * float(model.outputscale.max()))
-    model.inducing = torch.zeros_like(model.inducing)  # every inducing input the same point
-    model._set_hyperparameters(model.lengthscale, model.outputscale, model.noise)
+    same = torch.zeros_like(model.inducing)  # every inducing input the same point
+    model._set_hyperparameters(sgpr.SparseFit((model.lengthscale, model.outputscale,
+                                               model.noise), same))
     assert model.predictor.jitter > 1e-9 * float(model.outputscale.min())
 
 

@@ -12,17 +12,18 @@ ROOT = Path(__file__).resolve().parents[1]
 GLX = ROOT / "glx"
 MAX_FILE, MAX_FUNCTION = 400, 60
 #: package -> the glx packages and modules it must never import (imports only go down)
+#: the loop's modules, which no component package may import
+LOOP = ("glx.run", "glx.loop", "glx.build", "glx.report")
 FORBIDDEN = {
-    "glx.systems": ("glx.models", "glx.planning", "glx.methods", "glx.evaluation", "glx.run",
-                    "glx.report", "glx.build"),
-    "glx.models": ("glx.systems", "glx.planning", "glx.methods", "glx.evaluation", "glx.run",
-                   "glx.report", "glx.build"),
-    "glx.planning": ("glx.systems", "glx.methods", "glx.evaluation", "glx.run", "glx.report"),
-    "glx.evaluation": ("glx.planning", "glx.methods", "glx.run", "glx.report"),
-    "glx.methods": ("glx.evaluation", "glx.run", "glx.report"),
+    "glx.systems": ("glx.models", "glx.planning", "glx.methods", "glx.evaluation", *LOOP),
+    "glx.models": ("glx.systems", "glx.planning", "glx.methods", "glx.evaluation", *LOOP),
+    "glx.planning": ("glx.systems", "glx.methods", "glx.evaluation", "glx.run", "glx.loop",
+                     "glx.report"),
+    "glx.evaluation": ("glx.planning", "glx.methods", "glx.run", "glx.loop", "glx.report"),
+    "glx.methods": ("glx.evaluation", "glx.run", "glx.loop", "glx.report"),
     # the report reads run dirs through glx.outputs and never rebuilds a run's parts
     "glx.report": ("glx.systems", "glx.models", "glx.planning", "glx.methods",
-                   "glx.evaluation", "glx.run", "glx.build"),
+                   "glx.evaluation", "glx.run", "glx.loop", "glx.build"),
 }
 
 

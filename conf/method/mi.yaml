@@ -2,9 +2,10 @@
 # the GP at a fixed reference set uniform in the evaluation box (glx.methods.MutualInformation).
 _target_: glx.methods.MutualInformation
 planner: ${planner}   # the planner= group
-# Info's horizon of Table 1 for 41 samples per iteration; other systems:
-# conf/horizons/mi_<system>.yaml
-T: 41
-M: 0                  # steps before the scored segment (0: the whole rollout, Info's form)
+rollout_length: ${rollout_length}   # actions per iteration, the system's (Table 1)
+# Horizons: M steps before the scored segment, then T scored, M + T = rollout_length.
+# Unset (null), M = 0 and T = rollout_length (Info's form); set either and the other follows.
+M: null
+T: null
 n_reference: 256      # R: reference points, uniform in the box x action bounds
 reference_seed: 4242  # their seed (never the evaluation's)

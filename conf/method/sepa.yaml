@@ -1,9 +1,8 @@
 # Separated search and control: eq. 10, then steer M steps (eq. 14 form), then u*.
 _target_: glx.methods.Sepa
 planner: ${planner}   # the planner= group
-# Table 1's horizons for 41 samples per iteration (cart-pole); other systems:
-# conf/horizons/sepa_<system>.yaml
-M: 40
+rollout_length: ${rollout_length}   # actions per iteration, the system's (Table 1)
+M: null   # steering steps: M = rollout_length - 1 (Table 1: 40 on the cart-pole, 60 on the reachers)
 Q: 1.0
 R: 0.01
 Q_T: 10.0

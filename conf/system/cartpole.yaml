@@ -19,6 +19,6 @@ system:
   invariant_features: [y]
 
 n_iter: 4
-rollout_length: 41   # samples per iteration (Table 1): every method's horizons add up to it
+rollout_length: 41   # samples per iteration (Table 1): every method's horizons follow from it
 
 # evaluation: the defaults of config.yaml are the paper's cart-pole settings

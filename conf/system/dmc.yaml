@@ -3,8 +3,8 @@
 #   python -m glx system=dmc system.task=cartpole/swingup method=iglob
 #   python -m glx system=dmc system.task=list      # the tasks glx can run
 # The task's own physics, control timestep, action bounds and initial state
-# (initialize_episode under system.seed). Set the box, grid and the method's
-# horizons (method.M, method.T) to your task.
+# (initialize_episode under system.seed). Set the box, grid and
+# rollout_length to your task (the method's horizons follow).
 system_name: "dmc:${system.task}"   # names the system in logs, TensorBoard and reports
 system:
   _target_: glx.systems.DmcSystem
@@ -20,7 +20,7 @@ system:
   grid_bins: 10
 
 n_iter: 5
-rollout_length: 41   # samples per iteration (Table 1): every method's horizons add up to it
+rollout_length: 41   # samples per iteration (Table 1): every method's horizons follow from it
 
 evaluation:   # paper §IV.B; the rest as in config.yaml
   n_onestep: 1000

@@ -13,7 +13,7 @@ system:
   grid_bins: [20, 20]
 
 n_iter: 4
-rollout_length: 41   # samples per iteration: every method's horizons add up to it
+rollout_length: 41   # samples per iteration: every method's horizons follow from it
 
 evaluation:   # paper §IV.B's kind; the rest as in config.yaml
   n_onestep: 500

@@ -2,8 +2,8 @@
 # Your own MJCF model (hinge/slide joints, motors with ctrlrange):
 #   python -m glx system=mjcf system.xml_path=/path/to/model.xml method=iglob
 # State [cos, sin of hinge angles; slide positions; joint velocities]; bounds from
-# ctrlrange; dt = timestep * frame_skip. Set the box, grid and the method's
-# horizons (method.M, method.T) to your model.
+# ctrlrange; dt = timestep * frame_skip. Set the box, grid and
+# rollout_length to your model (the method's horizons follow).
 system_name: ${glx_stem:${system.xml_path}}   # the MJCF file's stem
 system:
   _target_: glx.systems.MjcfSystem
@@ -20,7 +20,7 @@ system:
   grid_bins: 10
 
 n_iter: 5
-rollout_length: 41   # samples per iteration (Table 1): every method's horizons add up to it
+rollout_length: 41   # samples per iteration (Table 1): every method's horizons follow from it
 
 evaluation:   # paper §IV.B; the rest as in config.yaml
   n_onestep: 1000

@@ -11,7 +11,7 @@ system:
   grid_bins: [20, 20, 10, 10]  # (θ1, θ2, vx, vy)
 
 n_iter: 6
-rollout_length: 61   # samples per iteration (Table 1): every method's horizons add up to it
+rollout_length: 61   # samples per iteration (Table 1): every method's horizons follow from it
 
 evaluation:   # paper §IV.B; the rest as in config.yaml
   longterm_steps: 20

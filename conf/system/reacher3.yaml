@@ -9,7 +9,7 @@ system:
   grid_bins: [20, 20, 20, 10, 10, 10]  # (θ1..3, θ̇1..3)
 
 n_iter: 7
-rollout_length: 61   # samples per iteration (Table 1): every method's horizons add up to it
+rollout_length: 61   # samples per iteration (Table 1): every method's horizons follow from it
 
 evaluation:   # paper §IV.B; the rest as in config.yaml
   n_onestep: 5000

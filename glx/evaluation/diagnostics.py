@@ -101,6 +101,20 @@ def target_info(system: System, model: DynamicsModel, target: Tensor,
             "target_reached": bool(dist.min() <= REACHED_WITHIN)}
 
 
+def plan_diagnostics(system: System, model: DynamicsModel, predicted: Tensor, states: Tensor,
+                     segment_start: int | None = None,
+                     target: Tensor | None = None) -> dict[str, Any]:
+    """Where the plan said the system would go and where it went: the records'
+    ``segment_*`` (``segment_info``) and ``target_*`` (``target_info``) keys, for a method
+    with an informative segment and a target (neither: ``{}``)."""
+    info: dict[str, Any] = {}
+    if segment_start is not None:
+        info.update(segment_info(system, model, segment_start, predicted, states))
+    if target is not None:
+        info.update(target_info(system, model, target, states))
+    return info
+
+
 def fit_record(report: dict[str, Any] | None, system: System) -> dict[str, Any]:
     """A model's fit report for ``metrics.jsonl``, per-output lists named by GP state.
 

@@ -10,7 +10,7 @@ from typing import Any, ClassVar
 import torch
 from torch import Tensor
 
-from glx.errors import PlanningError
+from glx.errors import numerical_errors
 from glx.models.base import DynamicsModel
 from glx.systems.base import System
 
@@ -22,6 +22,50 @@ def check_horizon(name: str, value: int, minimum: int = 1) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise ValueError(f"method.{name} must be an integer >= {minimum}, got {value!r}")
     return int(value)
+
+
+def derived_horizon(name: str, value: int | None, derived: int, rule: str,
+                    minimum: int = 1) -> int:
+    """A horizon that the rollout length fixes: ``derived`` (by ``rule``, e.g.
+    ``"rollout_length - 1 = 40"``) where ``value`` is unset (``None``), else ``value``,
+    refused where it differs. A one-line ``ValueError`` names what is wrong."""
+    if value is not None and check_horizon(name, value, minimum) != derived:
+        raise ValueError(f"method.{name}={value} does not add up: this method needs "
+                         f"{name} = {rule}; leave method.{name} unset to derive it")
+    if derived < minimum:
+        raise ValueError(f"method.{name} = {rule} must be >= {minimum}: the rollout is too "
+                         "short for this method's horizons")
+    return derived
+
+
+def split_horizons(rollout_length: int, extra: int, M: int | None, T: int | None, *,
+                   kept: str, default: int, minimum_M: int = 1) -> tuple[int, int]:
+    """``(M, T)`` with ``M + extra + T = rollout_length`` (Table 1's sums).
+
+    Either horizon may be set and the other follows; where neither is, ``kept``
+    (``"M"`` or ``"T"``) takes ``default``; where both are, they must add up.
+
+    Args:
+        extra: actions executed besides the two phases (Glob's ``u*``: 1).
+        minimum_M: the least ``M`` (0 where the scored segment may start at x0).
+    """
+    if M is None and T is None:
+        M, T = (default, None) if kept == "M" else (None, default)
+    plus = f" - {extra}" if extra else ""
+    if M is not None and T is not None and check_horizon("M", M, minimum_M) + extra + \
+            check_horizon("T", T) != rollout_length:
+        raise ValueError(f"method.M={M} and method.T={T} do not add up: this method executes "
+                         f"M{plus.replace('-', '+')} + T = {M + extra + T} actions per iteration"
+                         f", rollout_length={rollout_length}; set one and the other follows")
+    if T is None:
+        M = check_horizon("M", M, minimum_M)
+        free = rollout_length - extra - M
+        return M, derived_horizon("T", T, free, f"rollout_length{plus} - M = "
+                                  f"{rollout_length}{plus} - {M} = {free}")
+    T = check_horizon("T", T)
+    free = rollout_length - extra - T
+    return derived_horizon("M", M, free, f"rollout_length{plus} - T = {rollout_length}{plus}"
+                           f" - {T} = {free}", minimum_M), T
 
 
 @dataclass(frozen=True)
@@ -53,11 +97,14 @@ class Method(ABC):
     """An exploration method (paper §III).
 
     **What a method receives.** The run builds it as ``instantiate(cfg.method)``:
-    only the keys of its own config, ``conf/method/<name>.yaml`` (its horizons —
-    Table 1's for 41 samples per iteration, replaced on a system where they differ
-    by ``conf/horizons/<name>_<system>.yaml`` — and its weights). A method that
-    plans names its planner there (``planner: ${planner}``, see ``PlannedMethod``);
-    the run passes nothing else.
+    only the keys of its own config, ``conf/method/<name>.yaml``. Every method's
+    file passes the run's ``rollout_length`` (``rollout_length: ${rollout_length}``),
+    which this base class's constructor takes: every method on a system executes
+    that many actions per iteration (Table 1). A method's horizons are derived from
+    it by a rule of the method's class (Table 1's sums: Sepa ``M = L - 1``, Glob
+    ``M = L - 1 - T``, ...), so they are set in the YAML only where a user overrides
+    them. A method that plans names its planner there too (``planner: ${planner}``,
+    see ``PlannedMethod``); the run passes nothing else.
 
     **What it is.** Class attributes name it: ``label`` (its ``conf/method/`` file's
     name, used in logs and reports), ``family`` (``baseline``, ``separate`` —
@@ -68,9 +115,9 @@ class Method(ABC):
 
     **What it does.** ``propose`` gets the model fitted on all data so far and
     returns exactly ``rollout_length`` actions within the system's bounds, to be
-    applied from ``x0``. Every method on a system executes the same number
-    (Table 1); the run refuses a method whose ``rollout_length`` differs from the
-    config's before any work.
+    applied from ``x0``; a proposal of another shape stops the run.
+    ``resolved_settings`` names the values the method derived (its horizons), which
+    the run writes into its ``config.yaml``.
     """
 
     label: ClassVar[str]
@@ -78,10 +125,17 @@ class Method(ABC):
     order: ClassVar[int]
     in_paper: ClassVar[bool] = False
 
+    def __init__(self, *, rollout_length: int) -> None:
+        self._rollout_length = check_horizon("rollout_length", rollout_length)
+
     @property
-    @abstractmethod
     def rollout_length(self) -> int:
         """Actions executed per iteration."""
+        return self._rollout_length
+
+    def resolved_settings(self) -> dict[str, Any]:
+        """Settings the method derived itself (its horizons), by config key."""
+        return {}
 
     @abstractmethod
     def propose(self, model: DynamicsModel, system: System,
@@ -93,18 +147,19 @@ def propose_or_fall_back(method: Method, model: DynamicsModel, system: System,
                          generator: torch.Generator) -> tuple[Proposal, dict[str, Any]]:
     """``method.propose``, or uniform random actions where planning failed.
 
-    A planning problem whose every restart ended non-finite or raised
-    (``PlanningError``) leaves the iteration without a plan; the run then
-    executes random actions for that iteration rather than stopping, and the
-    returned ``plan`` info says so under ``fallback``. A proposal of the wrong
-    shape is a bug in the method and stops the run.
+    A planning problem whose every restart ended non-finite (``PlanningError``), or
+    another numerical failure while planning (``glx.errors.numerical_errors``: a
+    covariance with no Cholesky factor), leaves the iteration without a plan; the run
+    then executes random actions for that iteration rather than stopping, and the
+    returned ``plan`` info says so under ``fallback``. Any other exception, and a
+    proposal of the wrong shape, is a bug in the method and stops the run.
 
     Returns:
         The proposal and a copy of its ``info`` to log under ``plan/``.
     """
     try:
         proposal = method.propose(model, system, generator)
-    except PlanningError as err:
+    except numerical_errors() as err:
         log.warning("%s could not plan (%s); executing random actions this iteration",
                     type(method).__name__, err)
         actions = system.sample_actions(method.rollout_length, generator)

@@ -14,15 +14,13 @@ class Glob(GlobalLocalMethod):
     """Algorithm 1: ``z*`` by eq. 12, steer ``M`` steps (eq. 14), ``x_{M+1}`` by eq. 15,
     then explore ``T`` steps (eq. 16).
 
-    Executes ``M + 1 + T`` actions: ``u_0..u_{M-1}, u*, u_{M+1}..u_{M+T}``.
+    Executes ``M + 1 + T`` actions: ``u_0..u_{M-1}, u*, u_{M+1}..u_{M+T}`` (Table 1:
+    ``M = rollout_length - 1 - T``).
     """
 
     label, family, order = "glob", "global-local", 3
     in_paper = True
-
-    @property
-    def rollout_length(self) -> int:
-        return self.M + 1 + self.T
+    EXTRA = 1  # u*
 
     def propose(self, model: DynamicsModel, system: System,
                 generator: torch.Generator) -> Proposal:

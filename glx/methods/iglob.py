@@ -14,15 +14,12 @@ class IGlob(GlobalLocalMethod):
     """Algorithm 2: ``(x̄0, ū_0..ū_{T-1})`` by eq. 17, then steer to ``x̄0`` in ``M``
     steps (eq. 18).
 
-    Executes ``M + T`` actions: ``u_0..u_{M-1}, ū_0..ū_{T-1}``.
+    Executes ``M + T`` actions: ``u_0..u_{M-1}, ū_0..ū_{T-1}`` (Table 1:
+    ``M = rollout_length - T``).
     """
 
     label, family, order = "iglob", "global-local", 4
     in_paper = True
-
-    @property
-    def rollout_length(self) -> int:
-        return self.M + self.T
 
     def propose(self, model: DynamicsModel, system: System,
                 generator: torch.Generator) -> Proposal:

@@ -4,33 +4,33 @@ from __future__ import annotations
 
 import torch
 
-from glx.methods.base import Proposal, check_horizon
-from glx.methods.objectives import segment_score
+from glx.methods.base import Proposal, derived_horizon
 from glx.methods.planned import PlannedMethod
 from glx.models.base import DynamicsModel
 from glx.planning.base import Planner
+from glx.planning.objectives import segment_objective
 from glx.systems.base import System
 
 
 class Info(PlannedMethod):
     """Maximise the entropy sum along a ``T``-step mean rollout from ``x0`` (eq. 11).
 
-    Executes ``T`` actions. ``objective="logdet"`` maximises the trajectory's joint
-    information instead (``glx.planning.trajectory_information``): the entropy sum
-    counts correlated points of a lingering trajectory as independent.
+    Executes ``T = rollout_length`` actions (Table 1). ``objective="logdet"`` maximises
+    the trajectory's joint information instead (``glx.planning.trajectory_information``):
+    the entropy sum counts correlated points of a lingering trajectory as independent.
     """
 
     label, family, order = "info", "information", 2
     in_paper = True
 
-    def __init__(self, *, T: int, planner: Planner, objective: str = "entropy_sum") -> None:
-        super().__init__(planner=planner)
-        self.T = check_horizon("T", T)
-        self.objective, self.score = objective, segment_score(objective)
+    def __init__(self, *, rollout_length: int, planner: Planner, T: int | None = None,
+                 objective: str = "entropy_sum") -> None:
+        super().__init__(rollout_length=rollout_length, planner=planner)
+        self.T = derived_horizon("T", T, rollout_length, f"rollout_length = {rollout_length}")
+        self.objective, self.score = objective, segment_objective(objective)
 
-    @property
-    def rollout_length(self) -> int:
-        return self.T
+    def resolved_settings(self) -> dict[str, int]:
+        return {"T": self.T}
 
     def propose(self, model: DynamicsModel, system: System,
                 generator: torch.Generator) -> Proposal:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from glx.methods.base import Proposal, check_horizon
+from glx.methods.base import Proposal, check_horizon, split_horizons
 from glx.methods.planned import PlannedMethod
 from glx.models.base import DynamicsModel
 from glx.planning.base import Planner
@@ -27,7 +27,8 @@ class MutualInformation(PlannedMethod):
     corners. The reference set's covariance factors are computed once per fit.
 
     Args:
-        T: steps scored; M: steps before them.
+        T: steps scored; M: steps before them (unset: ``M = 0``, ``T`` the whole
+            rollout; set one and the other follows).
         planner: the optimiser.
         n_reference: ``R``, points in the reference set.
         reference_seed: the seed the reference set is drawn from.
@@ -35,17 +36,18 @@ class MutualInformation(PlannedMethod):
 
     label, family, order = "mi", "information", 6
 
-    def __init__(self, *, T: int, planner: Planner, M: int = 0, n_reference: int = 256,
+    def __init__(self, *, rollout_length: int, planner: Planner, M: int | None = None,
+                 T: int | None = None, n_reference: int = 256,
                  reference_seed: int = 4242) -> None:
-        super().__init__(planner=planner)
-        self.M, self.T = check_horizon("M", M, minimum=0), check_horizon("T", T)
+        super().__init__(rollout_length=rollout_length, planner=planner)
+        self.M, self.T = split_horizons(rollout_length, 0, M, T, kept="M", default=0,
+                                        minimum_M=0)
         self.n_reference = check_horizon("n_reference", n_reference)
         self.reference_seed = int(reference_seed)
         self._reference: tuple[System, Tensor, Tensor] | None = None
 
-    @property
-    def rollout_length(self) -> int:
-        return self.M + self.T
+    def resolved_settings(self) -> dict[str, int]:
+        return {"M": self.M, "T": self.T}
 
     def reference_inputs(self, system: System) -> tuple[Tensor, Tensor]:
         """``Z_R``: GP states `R x d_f` and actions `R x d_u`, drawn once per system."""

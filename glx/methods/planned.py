@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
+from typing import Any, ClassVar
 
 import torch
 from torch import Tensor
 
-from glx.methods.base import Method, check_horizon
+from glx.methods.base import Method, split_horizons
 from glx.models.base import DynamicsModel
 from glx.planning.base import Planner, PlanResult, SumOfSquares
 from glx.planning.objectives import (
+    TrajectoryObjective,
     point_entropy,
     reach_cost,
     reach_residuals,
@@ -20,8 +22,6 @@ from glx.systems.base import System
 from glx.types import DTYPE
 
 Weight = float | Sequence[float]
-#: ``(model, start GP states b x d_f, actions b x T x d_u) -> b``: a trajectory's value
-Score = Callable[[DynamicsModel, Tensor, Tensor], Tensor]
 
 
 class PlannedMethod(Method):
@@ -31,6 +31,7 @@ class PlannedMethod(Method):
     group (and overrides such as ``planner.restarts=4``) configures it.
 
     Args:
+        rollout_length: actions executed per iteration (``Method``).
         planner: the optimiser.
         Q, R, Q_T: weights of the reach cost (eqs. 14, 18). A scalar ``w`` means
             ``w * diag(1 / s_i^2)``, with ``s_i`` the half-range of GP-state (or
@@ -40,8 +41,9 @@ class PlannedMethod(Method):
             (invariant dimensions) get weight 0: the target says nothing there.
     """
 
-    def __init__(self, *, planner: Planner, Q: Weight = 1.0, R: Weight = 0.01,
-                 Q_T: Weight = 10.0) -> None:
+    def __init__(self, *, rollout_length: int, planner: Planner, Q: Weight = 1.0,
+                 R: Weight = 0.01, Q_T: Weight = 10.0) -> None:
+        super().__init__(rollout_length=rollout_length)
         if planner is None:
             raise ValueError(f"{type(self).__name__} needs a planner (planner=lbfgsb)")
         self.planner = planner
@@ -96,7 +98,7 @@ class PlannedMethod(Method):
 
     def informative_trajectory(self, model: DynamicsModel, system: System, T: int,
                                gen: torch.Generator, f0: Tensor | None = None,
-                               score: Score | None = None
+                               score: TrajectoryObjective | None = None
                                ) -> tuple[Tensor | None, Tensor, PlanResult]:
         """Maximise ``score`` (default the entropy sum) of a T-step mean rollout (eqs. 11, 16, 17).
 
@@ -159,10 +161,25 @@ class GlobalLocalMethod(PlannedMethod):
     """Global search, ``M`` steering steps and ``T`` local exploration steps (§III.B-C).
 
     The common shape of Glob (Algorithm 1) and iGlob (Algorithm 2); a new
-    global-local variant subclasses it and implements ``propose``.
+    global-local variant subclasses it, states ``EXTRA`` (actions executed besides
+    the two phases) and implements ``propose``. The horizons follow from the rollout
+    length, ``M + EXTRA + T = rollout_length``: unset, ``T`` is the paper's
+    ``LOCAL_STEPS`` (Table 1) and ``M`` the rest; set one, and the other follows.
     """
 
-    def __init__(self, *, M: int, T: int, planner: Planner, Q: Weight = 1.0,
-                 R: Weight = 0.01, Q_T: Weight = 10.0) -> None:
-        super().__init__(planner=planner, Q=Q, R=R, Q_T=Q_T)
-        self.M, self.T = check_horizon("M", M), check_horizon("T", T)
+    #: the paper's local horizon T (Table 1: 10 on every system)
+    LOCAL_STEPS: ClassVar[int] = 10
+    #: actions executed besides the M steering and T local steps
+    EXTRA: ClassVar[int] = 0
+    #: the least M (0 where the T-step segment may start at x0)
+    MIN_M: ClassVar[int] = 1
+
+    def __init__(self, *, rollout_length: int, planner: Planner, M: int | None = None,
+                 T: int | None = None, Q: Weight = 1.0, R: Weight = 0.01,
+                 Q_T: Weight = 10.0) -> None:
+        super().__init__(rollout_length=rollout_length, planner=planner, Q=Q, R=R, Q_T=Q_T)
+        self.M, self.T = split_horizons(rollout_length, self.EXTRA, M, T, kept="T",
+                                        default=self.LOCAL_STEPS, minimum_M=self.MIN_M)
+
+    def resolved_settings(self) -> dict[str, Any]:
+        return {"M": self.M, "T": self.T}

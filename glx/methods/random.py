@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from glx.methods.base import Method, Proposal, check_horizon
+from glx.methods.base import Method, Proposal
 from glx.models.base import DynamicsModel
 from glx.systems.base import System
 
@@ -17,13 +17,6 @@ class Random(Method):
     """
 
     label, family, order = "random", "baseline", 0
-
-    def __init__(self, *, rollout_length: int) -> None:
-        self._rollout_length = check_horizon("rollout_length", rollout_length)
-
-    @property
-    def rollout_length(self) -> int:
-        return self._rollout_length
 
     def propose(self, model: DynamicsModel, system: System,
                 generator: torch.Generator) -> Proposal:

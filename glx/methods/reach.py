@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import torch
 
-from glx.methods.base import Proposal, check_horizon
-from glx.methods.objectives import segment_score
-from glx.methods.planned import PlannedMethod
+from glx.methods.base import Proposal
+from glx.methods.planned import GlobalLocalMethod
 from glx.models.base import DynamicsModel
 from glx.planning.base import Planner
+from glx.planning.objectives import segment_objective
 from glx.systems.base import System
 
 
-class Reach(PlannedMethod):
+class Reach(GlobalLocalMethod):
     """One ``(M + T)``-step mean rollout from ``x0`` with every action free, maximising
     the information of its last ``T`` steps.
 
@@ -24,8 +24,8 @@ class Reach(PlannedMethod):
     ``benchmarks/results/method_design.md``). Unlike iGlob (eqs. 17, 18) no start state
     is a free variable: the segment begins wherever the model says the first ``M``
     actions take the system, so nothing is planned from a state the model cannot
-    reach, and no steering target can lie out of reach. The horizons are iGlob's of
-    Table 1 (``M + T`` actions executed).
+    reach, and no steering target can lie out of reach. The horizons are iGlob's
+    (``M + T`` actions executed, ``T`` = 10 unless set, ``M`` the rest; ``M`` may be 0).
 
     Args:
         M: steps before the scored segment; T: steps scored.
@@ -34,15 +34,12 @@ class Reach(PlannedMethod):
     """
 
     label, family, order = "reach", "global-local", 5
+    MIN_M = 0
 
-    def __init__(self, *, M: int, T: int, planner: Planner, objective: str = "logdet") -> None:
-        super().__init__(planner=planner)
-        self.M, self.T = check_horizon("M", M, minimum=0), check_horizon("T", T)
-        self.objective, self.score = objective, segment_score(objective, start=self.M)
-
-    @property
-    def rollout_length(self) -> int:
-        return self.M + self.T
+    def __init__(self, *, rollout_length: int, planner: Planner, M: int | None = None,
+                 T: int | None = None, objective: str = "logdet") -> None:
+        super().__init__(rollout_length=rollout_length, planner=planner, M=M, T=T)
+        self.objective, self.score = objective, segment_objective(objective, start=self.M)
 
     def propose(self, model: DynamicsModel, system: System,
                 generator: torch.Generator) -> Proposal:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from glx.methods.base import Proposal, check_horizon
+from glx.methods.base import Proposal, derived_horizon
 from glx.methods.planned import PlannedMethod, Weight
 from glx.models.base import DynamicsModel
 from glx.planning.base import Planner
@@ -14,20 +14,20 @@ from glx.systems.base import System
 class Sepa(PlannedMethod):
     """Find ``z* = (x*, u*)`` by eq. 10, steer to ``x*`` in ``M`` steps (eq. 14 form), apply ``u*``.
 
-    Executes ``M + 1`` actions.
+    Executes ``M + 1`` actions (Table 1: ``M = rollout_length - 1``).
     """
 
     label, family, order = "sepa", "separate", 1
     in_paper = True
 
-    def __init__(self, *, M: int, planner: Planner, Q: Weight = 1.0, R: Weight = 0.01,
-                 Q_T: Weight = 10.0) -> None:
-        super().__init__(planner=planner, Q=Q, R=R, Q_T=Q_T)
-        self.M = check_horizon("M", M)
+    def __init__(self, *, rollout_length: int, planner: Planner, M: int | None = None,
+                 Q: Weight = 1.0, R: Weight = 0.01, Q_T: Weight = 10.0) -> None:
+        super().__init__(rollout_length=rollout_length, planner=planner, Q=Q, R=R, Q_T=Q_T)
+        self.M = derived_horizon("M", M, rollout_length - 1,
+                                 f"rollout_length - 1 = {rollout_length - 1}")
 
-    @property
-    def rollout_length(self) -> int:
-        return self.M + 1
+    def resolved_settings(self) -> dict[str, int]:
+        return {"M": self.M}
 
     def propose(self, model: DynamicsModel, system: System,
                 generator: torch.Generator) -> Proposal:

@@ -78,6 +78,13 @@ class DynamicsModel(ABC):
     #: GP-state dimensions left out of the model's input (a subset of invariant_dims).
     ignored_inputs: tuple[int, ...] = ()
 
+    def input_names(self, feature_names: Sequence[str], d_u: int) -> list[str]:
+        """The model's inputs by name, in the order of its per-input hyperparameters (the
+        length-scales): the GP-state dimensions it keeps (``feature_names`` minus
+        ``ignored_inputs``), then the actions (``u``, or ``u0``, ``u1``, ...)."""
+        kept = [n for i, n in enumerate(feature_names) if i not in self.ignored_inputs]
+        return kept + (["u"] if d_u == 1 else [f"u{k}" for k in range(d_u)])
+
     @abstractmethod
     def fit(self, f: Tensor, u: Tensor, f_next: Tensor) -> dict[str, Any]:
         """Fit on transitions: GP states `N x d_f`, actions `N x d_u`, next `N x d_f`.

@@ -10,7 +10,7 @@ from torch import Tensor
 
 from glx.models.base import DynamicsModel
 from glx.models.fitting import FitOutcome, FitStatus, Hyper, fit_report, fit_with_fallback
-from glx.models.mll import maximise_mll
+from glx.models.mll import FitResult, maximise_mll
 from glx.models.predictor import CovariancePoints, ExactPredictor
 from glx.models.transforms import BoundsInputTransform, RmsOutcomeTransform, Targets
 from glx.types import DTYPE
@@ -178,59 +178,76 @@ class ExactGPModel(DynamicsModel):
         y = self.targets.to_targets(f, f_next)
         outcome_transform = RmsOutcomeTransform.fit(y)
         ys = outcome_transform(y).T.contiguous()  # m x N
-        m, d = ys.shape[0], z.shape[-1]
-        previous = (None if self.lengthscale is None or self.lengthscale.shape != (m, d) else
-                    (self.lengthscale, self.outputscale, self.noise))
-        initial = (torch.ones(m, d, dtype=DTYPE).clamp(*self.lengthscale_bounds),
-                   torch.ones(m, dtype=DTYPE).clamp(*self.outputscale_bounds),
-                   torch.full((m,), 1e-4, dtype=DTYPE).clamp(*self.noise_bounds))
+        initial, previous = self._start_states(ys.shape[0], z.shape[-1])
 
-        def run() -> tuple[Hyper, FitOutcome]:
+        def run() -> tuple[Any, FitOutcome]:
             if self.fitter == "botorch":  # imported here: gpytorch and botorch are slow
                 from glx.models.gpytorch_reference import fit_botorch, model_bounds
                 return fit_botorch(z, ys, initial, model_bounds(self), maxiter=self.fit_maxiter)
             return self._fit_batched(z, ys, initial, previous)
 
-        def apply(hyper: Hyper) -> None:
+        def apply(state: Any) -> None:
             self._data, self.outcome_transform = (f, u, f_next), outcome_transform
-            self._set_hyperparameters(*hyper)
+            self._set_hyperparameters(state)
 
         outcome, fallback = fit_with_fallback(run, apply, initial=initial, previous=previous,
                                               n_train=len(f))
         return fit_report(outcome, fallback, mll=float(self.predictor.log_likelihood.sum()),
                           jitter=self.predictor.jitter, hyperparameters=self.hyperparameters())
 
+    def _start_states(self, m: int, d: int) -> tuple[Hyper, Hyper | None]:
+        """The fit's fixed initial hyperparameters and the previous fit's (``None`` at the
+        first fit or where the input size changed), for ``m`` outputs and ``d`` inputs:
+        what ``fit_with_fallback`` falls back to, in the form ``_set_hyperparameters``
+        takes (the fitted state)."""
+        previous = (None if self.lengthscale is None or self.lengthscale.shape != (m, d) else
+                    (self.lengthscale, self.outputscale, self.noise))
+        initial = (torch.ones(m, d, dtype=DTYPE).clamp(*self.lengthscale_bounds),
+                   torch.ones(m, dtype=DTYPE).clamp(*self.outputscale_bounds),
+                   torch.full((m,), 1e-4, dtype=DTYPE).clamp(*self.noise_bounds))
+        return initial, previous
+
     def _fit_batched(self, z: Tensor, ys: Tensor, initial: Hyper,
                      previous: Hyper | None) -> tuple[Hyper, FitOutcome]:
-        m, d = ys.shape[0], z.shape[-1]
-        pack = self._packed
         warm_only = (previous is not None and self.fit_warm_above is not None
                      and len(z) > self.fit_warm_above)
         if warm_only:  # past this size a fresh start has not paid (benchmarks/fit_starts.py)
-            starts = [pack(previous)]
+            starts = [self._packed(previous)]
         else:
-            starts = [pack(initial)] + ([pack(previous)] if previous is not None else [])
-        bounds = self._packed_bounds(d)
-        # random starts, log-uniform in the inner part of the bounds (wide enough for
-        # the long-length-scale, large-signal optima a start at 1 can miss: on 20
-        # cart-pole data sets of 205 points, a range up to 10 left one fit 3.5e-4
-        # below botorch's eq. 3); seeded by the data size, so that a fit is a function
-        # of its data and the previous fit
-        gen = torch.Generator().manual_seed(int(len(z)))
+            starts = [self._packed(initial)] + ([self._packed(previous)]
+                                                if previous is not None else [])
+        bounds = self._packed_bounds(z.shape[-1])
+        if not warm_only:
+            starts += self._random_starts(len(z), ys.shape[0], bounds,
+                                          self.fit_starts - len(starts))
+        res = maximise_mll(z, ys, torch.stack(starts, dim=1), bounds, maxiter=self.fit_maxiter)
+        labels = [1] if warm_only else list(range(len(starts)))  # 1: the previous fit's values
+        return res.hyper, self._outcome(res, labels)
+
+    @staticmethod
+    def _random_starts(n: int, m: int, bounds: Tensor, count: int) -> list[Tensor]:
+        """``count`` random starts per output, log-uniform in the inner part of the bounds.
+
+        Wide enough for the long-length-scale, large-signal optima a start at 1 can miss
+        (on 20 cart-pole data sets of 205 points, a range up to 10 left one fit 3.5e-4
+        below botorch's eq. 3); seeded by the data size ``n``, so that a fit is a function
+        of its data and the previous fit.
+        """
+        d = len(bounds) - 2
+        gen = torch.Generator().manual_seed(int(n))
         inner = torch.tensor([[0.1, 30.0]] * d + [[0.1, 300.0], [1e-6, 1e-2]], dtype=DTYPE)
         lo = torch.maximum(inner[:, 0], bounds[:, 0]).log()
         hi = torch.minimum(inner[:, 1], bounds[:, 1]).log()
-        while len(starts) < self.fit_starts and not warm_only:
-            starts.append((lo + (hi - lo) * torch.rand(m, d + 2, generator=gen,
-                                                      dtype=DTYPE)).exp())
-        res = maximise_mll(z, ys, torch.stack(starts, dim=1), bounds, maxiter=self.fit_maxiter)
-        if not bool(torch.isfinite(res.mll).all()):
-            raise RuntimeError("no start gave a positive-definite kernel matrix for outputs "
-                               f"{(~torch.isfinite(res.mll)).nonzero().flatten().tolist()}")
-        best = [1] * m if warm_only else res.best_start  # 1: the previous fit's values
-        outcome = FitOutcome(FitStatus.overall(res.status), "; ".join(sorted(set(res.messages))),
-                             max(res.iterations), {"best_start": best})
-        return (res.lengthscale, res.outputscale, res.noise), outcome
+        return [(lo + (hi - lo) * torch.rand(m, d + 2, generator=gen, dtype=DTYPE)).exp()
+                for _ in range(max(count, 0))]
+
+    @staticmethod
+    def _outcome(res: FitResult, labels: list[int], **extra: Any) -> FitOutcome:
+        """A fit's outcome from its result; ``labels`` name the starts (``best_start``:
+        0 the initial values, 1 the previous fit's, then random ones)."""
+        return FitOutcome(FitStatus.overall(res.status), "; ".join(sorted(set(res.messages))),
+                          max(res.iterations),
+                          {"best_start": [labels[b] for b in res.best_start], **extra})
 
     @staticmethod
     def _packed(hyper: Hyper) -> Tensor:
@@ -248,16 +265,17 @@ class ExactGPModel(DynamicsModel):
         f, _, f_next = self._data
         return self.outcome_transform(self.targets.to_targets(f, f_next)).T
 
-    def _set_hyperparameters(self, lengthscale: Tensor, outputscale: Tensor,
-                             noise: Tensor) -> None:
+    def _set_hyperparameters(self, hyper: Hyper) -> None:
+        """Predict with ``hyper`` (``(lengthscale, outputscale, noise)``) on the fit's data:
+        the predictor's factors are built from them."""
         f, u, _ = self._data
         y = self.gp_targets()
-        self.lengthscale, self.outputscale, self.noise = lengthscale, outputscale, noise
+        self.lengthscale, self.outputscale, self.noise = hyper
         # The predictor takes raw (f, u): the [-1, 1] scaling and the dropped inputs
         # (infinite length-scale) are folded into its factors.
         self.predictor = ExactPredictor.build(
-            torch.cat([f, u], -1), y, self.input_transform.full_lengthscale(lengthscale),
-            outputscale, noise, input_scale=self.input_transform.scale,
+            torch.cat([f, u], -1), y, self.input_transform.full_lengthscale(self.lengthscale),
+            self.outputscale, self.noise, input_scale=self.input_transform.scale,
             output_scale=self.outcome_transform.scale)
 
     # --------------------------------------------------------------- predict
@@ -335,5 +353,5 @@ class ExactGPModel(DynamicsModel):
         model._data = (data["f"], data["u"], data["f_next"])
         hp = state["hyperparameters"]
         model.outcome_transform = RmsOutcomeTransform(hp["y_scale"])
-        model._set_hyperparameters(hp["lengthscale"], hp["outputscale"], hp["noise"])
+        model._set_hyperparameters((hp["lengthscale"], hp["outputscale"], hp["noise"]))
         return model

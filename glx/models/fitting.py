@@ -1,7 +1,7 @@
 """How a GP model's hyperparameter fit ends, falls back and is reported.
 
-Shared by every model that fits hyperparameters (the exact GP today): a fit that
-raises keeps the run alive on the previous fit's hyperparameters (the initial ones
+Shared by every model that fits hyperparameters (the exact and the sparse GP): a fit
+that fails numerically keeps the run alive on the previous fit's hyperparameters (the initial ones
 at the first fit); hyperparameters that give no Cholesky factor even with jitter are
 replaced by the previous fit's; and the report recorded under ``fit`` in
 ``metrics.jsonl`` has the same keys whichever model and fitter produced it:
@@ -21,6 +21,8 @@ from enum import StrEnum
 from typing import Any, TypeVar
 
 import torch
+
+from glx.errors import numerical_errors
 
 log = logging.getLogger(__name__)
 
@@ -112,9 +114,10 @@ def fit_with_fallback(fit: Callable[[], tuple[H, FitOutcome]], apply: Callable[[
     """Run ``fit`` and ``apply`` its hyperparameters, falling back where either fails.
 
     Args:
-        fit: the fitter, returning hyperparameters and its outcome. Any exception
-            it raises is caught and logged: the ``previous`` hyperparameters are
-            used, or ``initial`` where there are none.
+        fit: the fitter, returning hyperparameters and its outcome. A numerical
+            failure it raises (``glx.errors.numerical_errors``) is caught and
+            logged: the ``previous`` hyperparameters are used, or ``initial`` where
+            there are none. Any other exception is a bug and propagates.
         apply: makes the model predict with the given hyperparameters; raises
             ``torch.linalg.LinAlgError`` where they give no Cholesky factor even
             with jitter, and ``previous`` are then applied instead.
@@ -133,7 +136,7 @@ def fit_with_fallback(fit: Callable[[], tuple[H, FitOutcome]], apply: Callable[[
     fallback = None
     try:
         hyper, outcome = fit()
-    except Exception as err:  # keep the run alive, loudly
+    except numerical_errors() as err:  # keep the run alive, loudly
         fallback = "previous" if previous is not None else "initial"
         hyper = previous if previous is not None else initial
         outcome = FitOutcome(FitStatus.FAILED, f"{type(err).__name__}: {err}")

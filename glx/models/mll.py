@@ -14,12 +14,14 @@ It is checked against GPyTorch's ``ExactMarginalLogLikelihood`` in the tests.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 from torch import Tensor
 
+from glx.errors import NumericalError
 from glx.models.fitting import FitStatus, in_row_chunks
 from glx.models.kernels import se_train_kernel
 from glx.optim import minimize_batched
@@ -111,13 +113,19 @@ def _mll_and_grad_rows(z: Tensor, y: Tensor, log_params: Tensor) -> tuple[Tensor
     return mll, torch.where(ok[:, None], grad, torch.nan)
 
 
+#: ``(output of each row b, log-parameters b x P) -> (objective b, gradient b x P)``: what
+#: a fit maximises for each row (an output's problem from one start), in torch
+RowObjective = Callable[[Tensor, Tensor], tuple[Tensor, Tensor]]
+
+
 @dataclass(frozen=True)
 class FitResult:
     """The best start of each output's problem.
 
     Attributes:
         lengthscale: `m x D`; outputscale, noise: `m` (the GP's scaled units).
-        mll: eq. 3 per output at those values, `m`.
+        mll: the objective per output at those values (eq. 3, or the sparse GP's
+            bound), `m`.
         iterations: L-BFGS-B iterations of the winning start, `m`.
         status: how each output's winning start ended (from scipy's L-BFGS-B
             ``warnflag`` and message, ``FitStatus.from_lbfgsb``).
@@ -134,29 +142,39 @@ class FitResult:
     messages: list[str]
     best_start: list[int]
 
+    @property
+    def hyper(self) -> tuple[Tensor, Tensor, Tensor]:
+        """``(lengthscale, outputscale, noise)``."""
+        return self.lengthscale, self.outputscale, self.noise
 
-def maximise_mll(z: Tensor, y: Tensor, starts: Tensor, bounds: Tensor, *,
-                 maxiter: int = 500, ftol: float = 1e-9, gtol: float = 1e-5,
-                 maxcor: int = 10) -> FitResult:
-    """Maximise eq. 3 for each output from several starts, each an independent problem.
+
+def maximise(objective: RowObjective, starts: Tensor, bounds: Tensor, *, n: int,
+             maxiter: int = 500, ftol: float = 1e-9, gtol: float = 1e-5,
+             maxcor: int = 10) -> FitResult:
+    """Maximise ``objective`` for each output from several starts, each an independent
+    L-BFGS-B problem (botorch's batched port, ``glx.optim``); the best start per output wins.
 
     Parameters are optimised as logs, ``[log l_1..l_D, log sf2, log sn2]``, within
-    box bounds (L-BFGS-B handles them directly); the objective is ``-eq. 3 / N``.
+    box bounds (L-BFGS-B handles them directly); L-BFGS-B minimises ``-objective / n``.
+    The exact GP passes eq. 3 (``maximise_mll``), the sparse GP Titsias' bound.
 
     Args:
-        z: inputs `N x D`; y: targets `m x N`.
+        objective: the value to maximise and its gradient for a batch of rows.
         starts: initial parameters `m x S x (D+2)`, not logs.
         bounds: `(D+2) x 2`, ``[low, high]`` per parameter, not logs.
+        n: the number of training points (the objective's scale).
+
+    Raises:
+        glx.errors.NumericalError: where every start of an output ended non-finite.
     """
     m, s, p = starts.shape
-    n, d = z.shape
+    d = p - 2
     log_bounds = bounds.to(DTYPE).log()
     theta0 = starts.to(DTYPE).log().clamp(log_bounds[:, 0], log_bounds[:, 1]).reshape(m * s, p)
-    y_rows = y.repeat_interleave(s, dim=0)  # row r is output r // s
 
     def func(x: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        mll, grad = mll_and_grad(z, y_rows[torch.from_numpy(rows)], torch.from_numpy(x))
-        return (-mll / n).numpy().copy(), (-grad / n).numpy().copy()
+        value, grad = objective(torch.from_numpy(rows) // s, torch.from_numpy(x))
+        return (-value / n).numpy().copy(), (-grad / n).numpy().copy()
 
     xs, fs, results = minimize_batched(func, theta0.numpy(),
                                        [tuple(b) for b in log_bounds.tolist()],
@@ -164,12 +182,30 @@ def maximise_mll(z: Tensor, y: Tensor, starts: Tensor, bounds: Tensor, *,
     loss = fs.reshape(m, s)
     best = loss.argmin(dim=1)
     rows = torch.arange(m) * s + best
+    value = -loss[torch.arange(m), best] * n
+    failed = (~torch.isfinite(value)).nonzero().flatten().tolist()
+    if failed:
+        raise NumericalError("no start reached a finite objective (a positive-definite "
+                             f"factor) for outputs {failed}")
     theta = xs[rows].exp()
     return FitResult(
-        lengthscale=theta[:, :d], outputscale=theta[:, d], noise=theta[:, d + 1],
-        mll=-loss[torch.arange(m), best] * n,
+        lengthscale=theta[:, :d], outputscale=theta[:, d], noise=theta[:, d + 1], mll=value,
         iterations=[int(results[r]["nit"]) for r in rows.tolist()],
         status=[FitStatus.from_lbfgsb(int(results[r]["status"]), str(results[r]["message"]))
                 for r in rows.tolist()],
         messages=[str(results[r]["message"]) for r in rows.tolist()],
         best_start=best.tolist())
+
+
+def maximise_mll(z: Tensor, y: Tensor, starts: Tensor, bounds: Tensor, *,
+                 maxiter: int = 500) -> FitResult:
+    """Maximise eq. 3 for each output from several starts (``maximise`` with
+    ``mll_and_grad``).
+
+    Args:
+        z: inputs `N x D`; y: targets `m x N`.
+        starts: initial parameters `m x S x (D+2)`, not logs.
+        bounds: `(D+2) x 2`, ``[low, high]`` per parameter, not logs.
+    """
+    return maximise(lambda out, theta: mll_and_grad(z, y[out], theta), starts, bounds,
+                    n=len(z), maxiter=maxiter)

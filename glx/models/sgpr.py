@@ -13,8 +13,9 @@ of ``K_XX``, under the previous fit's hyperparameters; Burt, Rasmussen & van der
 
 * the fit maximises Titsias' (2009) bound
   ``F = log N(y | 0, Q + s2 I) - tr(K_XX - Q) / (2 s2)`` by the same batched L-BFGS-B
-  as the exact fit (``glx.optim``), its gradient by hand (``titsias_bound_and_grad``);
-  with ``Z = X`` it is eq. 3, and while ``N <= M`` the fit is the exact GP's;
+  as the exact fit (``glx.models.mll.maximise``), its gradient by hand
+  (``titsias_bound_and_grad``); with ``Z = X`` it is eq. 3, and while ``N <= M`` the
+  model is the exact GP (its fit and its predictor);
 * prediction: ``mu(z) = k(z, Z) A^-1 K_ZX y / s2`` and
   ``cov(a, b) = k(a, b) - k(a, Z) (K_ZZ^-1 - A^-1) k(Z, b)`` with
   ``A = K_ZZ + K_ZX K_XZ / s2`` (the optimal variational posterior), held in the exact
@@ -27,17 +28,17 @@ of ``K_XX``, under the previous fit's hyperparameters; Burt, Rasmussen & van der
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
-import numpy as np
 import torch
 from torch import Tensor
 
 from glx.models.exact_gp import ExactGPModel
-from glx.models.fitting import FitOutcome, FitStatus, Hyper, in_row_chunks
+from glx.models.fitting import FitOutcome, Hyper, in_row_chunks
 from glx.models.kernels import centre, se_cross_kernel, se_cross_kernel_log, se_kernel
+from glx.models.mll import maximise
 from glx.models.predictor import ExactPredictor
-from glx.optim import minimize_batched
+from glx.models.transforms import RmsOutcomeTransform
 
 #: relative jitters on K_ZZ's diagonal, tried in turn where its Cholesky factor fails
 #: (inducing points are training points: distinct, but close ones make K_ZZ near
@@ -242,12 +243,23 @@ def _bound_and_grad(z: Tensor, y: Tensor, inducing: Tensor,
     return torch.where(ok, bound, nan), torch.where(ok[:, None], grad, nan[:, None])
 
 
+class SparseFit(NamedTuple):
+    """The sparse GP's fitted state: its hyperparameters and each output's inducing set
+    (indices into the training data, `m x M`; ``None``: choose them for these
+    hyperparameters, as for the fixed initial values)."""
+
+    hyper: Hyper
+    inducing: Tensor | None = None
+
+
 class SparseGPModel(ExactGPModel):
     """Independent sparse GPs (SGPR), one per GP-state dimension; see the module docstring.
 
+    While ``N <= M`` every training input is inducing and the model *is* the exact GP: its
+    fit (eq. 3) and its predictor, the same numbers bit for bit.
+
     Args:
-        n_inducing: ``M``, inducing inputs per output (all training inputs while
-            ``N <= M``: the exact GP).
+        n_inducing: ``M``, inducing inputs per output.
         Others as ``ExactGPModel`` (``fitter`` must be ``batched``; past ``N = M``
             ``fit_starts`` counts the initial and the previous values only).
     """
@@ -262,77 +274,60 @@ class SparseGPModel(ExactGPModel):
         self.n_inducing = n_inducing
         #: indices of each output's inducing inputs among the training data, `m x M`
         self.inducing: Tensor | None = None
-        #: the inducing set chosen by the running fit, taken over by _set_hyperparameters
-        self._pending_inducing: Tensor | None = None
 
-    def _fit_batched(self, z: Tensor, ys: Tensor, initial: Hyper,
-                     previous: Hyper | None) -> tuple[Hyper, FitOutcome]:
-        m, d = ys.shape[0], z.shape[-1]
+    def _start_states(self, m: int, d: int) -> tuple[SparseFit, SparseFit | None]:
+        initial, previous = super()._start_states(m, d)
+        return SparseFit(initial), None if previous is None else SparseFit(previous,
+                                                                            self.inducing)
+
+    def _fit_batched(self, z: Tensor, ys: Tensor, initial: SparseFit,
+                     previous: SparseFit | None) -> tuple[SparseFit, FitOutcome]:
+        m = ys.shape[0]
         if len(z) <= self.n_inducing:
             # every input inducing: the bound is eq. 3 (its trace term vanishes), so the
             # exact GP's fit, whose closed-form gradient costs a few N^3 per evaluation
-            # against the bound's dozen (cheetah/run, 25 outputs, N = 246: 40 s -> 12 s)
-            hyper, outcome = super()._fit_batched(z, ys, initial, previous)
-            self._pending_inducing = torch.arange(len(z)).expand(m, -1).clone()
+            # against the bound's dozen (docs/performance.md)
+            hyper, outcome = super()._fit_batched(
+                z, ys, initial.hyper, None if previous is None else previous.hyper)
             outcome.extra["n_inducing"] = len(z)
-            return hyper, outcome
-        select = previous if previous is not None else initial
+            return SparseFit(hyper, torch.arange(len(z)).expand(m, -1).clone()), outcome
+        select = (previous if previous is not None else initial).hyper
         inducing = greedy_inducing(z, *select[:2], self.n_inducing)
-        pack = self._packed
         # labelled as the exact GP's best_start: 0 the initial values, 1 the previous fit
-        labels, starts = [0], [pack(initial)]
+        labels, starts = [0], [initial.hyper]
         if previous is not None:
             warm_only = self.fit_warm_above is not None and len(z) > self.fit_warm_above
-            labels, starts = ([1], [pack(previous)]) if warm_only or self.fit_starts < 2 \
-                else ([0, 1], [pack(initial), pack(previous)])
-        log_bounds = self._packed_bounds(d).log()
-        s = len(starts)
-        theta0 = torch.stack(starts, 1).log().clamp(log_bounds[:, 0], log_bounds[:, 1])
-        rows_y, rows_z = ys.repeat_interleave(s, 0), inducing.repeat_interleave(s, 0)
-        n = len(z)
+            labels, starts = ([1], [previous.hyper]) if warm_only or self.fit_starts < 2 \
+                else ([0, 1], [initial.hyper, previous.hyper])
+        res = maximise(lambda out, theta: titsias_bound_and_grad(z, ys[out], inducing[out],
+                                                                 theta),
+                       torch.stack([self._packed(h) for h in starts], 1),
+                       self._packed_bounds(z.shape[-1]), n=len(z), maxiter=self.fit_maxiter)
+        return SparseFit(res.hyper, inducing), self._outcome(res, labels,
+                                                             n_inducing=inducing.shape[1])
 
-        def func(x: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            idx = torch.from_numpy(rows)
-            bound, grad = titsias_bound_and_grad(z, rows_y[idx], rows_z[idx],
-                                                 torch.from_numpy(x))
-            return (-bound / n).numpy().copy(), (-grad / n).numpy().copy()
-
-        xs, fs, results = minimize_batched(func, theta0.reshape(m * s, -1).numpy(),
-                                           [tuple(b) for b in log_bounds.tolist()],
-                                           maxiter=self.fit_maxiter, ftol=1e-9, gtol=1e-5,
-                                           maxcor=10)
-        best = fs.reshape(m, s).argmin(1)
-        pick = torch.arange(m) * s + best
-        if not bool(torch.isfinite(fs[pick]).all()):
-            raise RuntimeError("no start gave a positive-definite inducing-point factor")
-        theta = xs[pick].exp()
-        self._pending_inducing = inducing
-        chosen = [results[r] for r in pick.tolist()]
-        statuses = [FitStatus.from_lbfgsb(int(r["status"]), str(r["message"])) for r in chosen]
-        outcome = FitOutcome(FitStatus.overall(statuses),
-                             "; ".join(sorted({str(r["message"]) for r in chosen})),
-                             max(int(r["nit"]) for r in chosen),
-                             {"best_start": [labels[b] for b in best.tolist()],
-                              "n_inducing": inducing.shape[1]})
-        return (theta[:, :d], theta[:, d], theta[:, d + 1]), outcome
-
-    def _set_hyperparameters(self, lengthscale: Tensor, outputscale: Tensor,
-                             noise: Tensor) -> None:
+    def _set_hyperparameters(self, state: SparseFit) -> None:
+        hyper, inducing = state
         f, u, _ = self._data
+        n, m = len(f), len(hyper[1])
+        if n <= self.n_inducing:  # every input inducing: the exact GP's predictor
+            super()._set_hyperparameters(hyper)
+            self.inducing = torch.arange(n).expand(m, -1).clone()
+            return
         z = self.input_transform(torch.cat([f, u], -1))
-        if self._pending_inducing is not None:
-            self.inducing, self._pending_inducing = self._pending_inducing, None
-        if self.inducing is None or self.inducing.shape[0] != len(outputscale) or \
-                int(self.inducing.max()) >= len(z):  # a fallback's hyperparameters
-            self.inducing = greedy_inducing(z, lengthscale, outputscale, self.n_inducing)
+        if inducing is None or inducing.shape[0] != m or int(inducing.max()) >= n:
+            inducing = greedy_inducing(z, hyper[0], hyper[1], self.n_inducing)
         y = self.gp_targets()
-        self.lengthscale, self.outputscale, self.noise = lengthscale, outputscale, noise
+        self.inducing = inducing
+        self.lengthscale, self.outputscale, self.noise = hyper
         self.predictor = sparse_predictor(
-            torch.cat([f, u], -1), y, self.inducing, self.input_transform.full_lengthscale(
-                lengthscale), outputscale, noise, input_scale=self.input_transform.scale,
+            torch.cat([f, u], -1), y, inducing,
+            self.input_transform.full_lengthscale(self.lengthscale), self.outputscale,
+            self.noise, input_scale=self.input_transform.scale,
             output_scale=self.outcome_transform.scale,
-            bound=titsias_bound(z, y, self.inducing, torch.cat(
-                [lengthscale, outputscale[:, None], noise[:, None]], -1).log()).detach())
+            bound=titsias_bound(z, y, inducing, torch.cat(
+                [self.lengthscale, self.outputscale[:, None], self.noise[:, None]],
+                -1).log()).detach())
 
     def state(self) -> dict[str, Any]:
         out = super().state()
@@ -343,13 +338,11 @@ class SparseGPModel(ExactGPModel):
     @classmethod
     def from_state(cls, state: dict[str, Any]) -> SparseGPModel:
         model = cls(**state["config"])
-        model.inducing = state["inducing"]
         data, hp = state["data"], state["hyperparameters"]
         model._data = (data["f"], data["u"], data["f_next"])
-        from glx.models.transforms import RmsOutcomeTransform
-
         model.outcome_transform = RmsOutcomeTransform(hp["y_scale"])
-        model._set_hyperparameters(hp["lengthscale"], hp["outputscale"], hp["noise"])
+        model._set_hyperparameters(SparseFit((hp["lengthscale"], hp["outputscale"],
+                                              hp["noise"]), state["inducing"]))
         return model
 
 

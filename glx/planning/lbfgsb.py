@@ -9,7 +9,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from glx.errors import PlanningError
+from glx.errors import PlanningError, numerical_errors
 from glx.optim import minimize_batched
 from glx.planning.base import Objective, Planner, PlanResult, SumOfSquares
 from glx.planning.least_squares import solve_bounded
@@ -117,22 +117,25 @@ def _starts(n: int, lower: Tensor, upper: Tensor, generator: torch.Generator,
 
 
 def _value_and_grad(objective: Objective, x: Tensor) -> tuple[np.ndarray, np.ndarray]:
-    """Objective values `b` and gradients `b x n`; rows whose evaluation raises get NaN.
+    """Objective values `b` and gradients `b x n`; rows whose evaluation fails
+    numerically (``glx.errors.numerical_errors``) get NaN, and L-BFGS-B backs off them.
 
-    The batch is evaluated at once; only if that raises are the rows evaluated one
-    by one, so one failing restart does not end the others.
+    The batch is evaluated at once; only if that fails are the rows evaluated one by
+    one, so one failing restart does not end the others. Any other exception is a bug
+    in the objective and propagates.
     """
+    numerical = numerical_errors()
     try:
         return _batch_value_and_grad(objective, x)
-    except Exception as err:
-        log.warning("planner objective raised on a batch of %d (%s); evaluating the "
-                    "restarts one by one", len(x), err)
+    except numerical as err:
+        log.warning("planner objective failed on a batch of %d (%s: %s); evaluating the "
+                    "restarts one by one", len(x), type(err).__name__, err)
     f, g = np.full(len(x), np.nan), np.zeros(tuple(x.shape))
     for i in range(len(x)):
         try:
             fi, gi = _batch_value_and_grad(objective, x[i:i + 1])
             f[i], g[i] = fi[0], gi[0]
-        except Exception:  # noqa: S112 - this restart fails, the others go on
+        except numerical:  # noqa: S112 - this restart fails, the others go on
             continue
     return f, g
 

@@ -10,7 +10,9 @@ the data.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import torch
@@ -189,3 +191,22 @@ def mutual_information(model: DynamicsModel, f0: Tensor, actions: Tensor,
     noise = model.noise_variance()[:, None, None] * torch.eye(cov.shape[-1], dtype=cov.dtype)
     conditioned = cov - w.transpose(-1, -2) @ w
     return (_half_logdet(cov + noise) - _half_logdet(conditioned + noise)).sum(-1)
+
+
+#: ``(model, start GP states b x d_f, actions b x T x d_u) -> b``: a trajectory's value
+TrajectoryObjective = Callable[[DynamicsModel, Tensor, Tensor], Tensor]
+
+#: ``method.objective`` -> what a method maximises along its scored segment
+TRAJECTORY_OBJECTIVES = {
+    "entropy_sum": trajectory_entropy,  # the paper's: eq. 8 summed over the steps
+    "logdet": trajectory_information,   # the segment's joint information (a log-det)
+}
+
+
+def segment_objective(objective: str, start: int = 0) -> TrajectoryObjective:
+    """The trajectory objective named ``objective`` (``TRAJECTORY_OBJECTIVES``), scored on
+    the steps from ``start`` on; a one-line ``ValueError`` for an unknown name."""
+    if objective not in TRAJECTORY_OBJECTIVES:
+        raise ValueError(f"method.objective must be one of {list(TRAJECTORY_OBJECTIVES)}, got "
+                         f"{objective!r}")
+    return partial(TRAJECTORY_OBJECTIVES[objective], start=start)

@@ -53,7 +53,7 @@ def _pick(group: Group, seed: int | None, iteration: int | None):
     if seed is not None:
         runs = [r for r in runs if r.seed == seed]
     for run in runs:
-        paths = RunDir(run.path).paths()
+        paths = RunDir(run.path).trajectories()
         if paths is None:
             continue
         want = iteration if iteration is not None else paths.iteration[0]

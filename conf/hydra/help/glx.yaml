@@ -20,7 +20,7 @@ footer: |-
 template: |-
   ${hydra.help.header}
 
-  == Config groups (choose one option each: group=option; horizons follows from method and system) ==
+  == Config groups (choose one option each: group=option) ==
   $APP_CONFIG_GROUPS
 
   == Most used overrides ==
@@ -30,7 +30,7 @@ template: |-
     system.task=cartpole/swingup           with system=dmc: a dm_control suite task (list: all)
     seed=3                                 D_init, restarts and torch's seed
     n_iter=4 rollout_length=41             iterations; actions per iteration
-    method.M=31 method.T=10                the method's horizons (Table 1; conf/horizons/)
+    method.M=20                            a horizon (the other follows from rollout_length)
     model.drop_invariant=true              leave invariant dims (cart-pole y) out of the GP input
     model.target=delta                     predict x_{t+1} - x_t
     planner.restarts=8 planner.maxiter=200  L-BFGS-B planner

@@ -38,6 +38,7 @@ model:
   fit_warm_above: 500
 method:
   _target_: glx.methods.IGlob
+  rollout_length: 41
   planner:
     _target_: glx.planning.LbfgsbPlanner
     restarts: 8

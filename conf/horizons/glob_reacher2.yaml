@@ -1,4 +1,0 @@
-# @package method
-# glob on the modified Reacher-v2: Table 1 (61 samples per iteration)
-M: 50
-T: 10

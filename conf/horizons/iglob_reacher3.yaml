@@ -1,4 +1,0 @@
-# @package method
-# iglob on the 3-link reacher: Table 1 (61 samples per iteration)
-M: 51
-T: 10
