@@ -1,12 +1,12 @@
 """Learning curves of long runs with different models: scores and time per iteration.
 
     python benchmarks/long_run.py results/cheetah/exact_gp results/cheetah/sgpr \\
-        [--out results/cheetah] [--readme README.md]
+        [--out results/cheetah] [--docs docs/performance.md]
 
 Reads each run dir (``glx.outputs``), draws ``curves.png`` (one-step and long-term
 score and in-loop seconds per iteration against the number of samples, one line per
-run, labelled by its model) and writes ``long_run.md`` beside it; the README section
-between ``<!-- long-run:begin -->`` and ``<!-- long-run:end -->`` gets the same table.
+run, labelled by its model) and writes ``long_run.md`` beside it; with ``--docs``, the
+block ``long-run`` of that page gets the same table.
 """
 
 from __future__ import annotations
@@ -14,10 +14,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from readme_blocks import replace_block
-
 from glx.outputs import RunDir
 from glx.report.figures import FigureOptions, pyplot_style, save
+from glx.study.blocks import write_block
 
 
 def _label(run: RunDir) -> str:
@@ -72,7 +71,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", type=Path, nargs="+")
     parser.add_argument("--out", type=Path, default=None, help="default: the first run's parent")
-    parser.add_argument("--readme", type=Path, default=None)
+    parser.add_argument("--docs", type=Path, default=None,
+                        help="the page whose block 'long-run' gets the table")
     args = parser.parse_args()
     runs = [RunDir(p) for p in args.runs if RunDir(p).records()]
     out = args.out or args.runs[0].parent
@@ -80,9 +80,8 @@ def main() -> None:
     curves(runs, out)
     rows = table(runs)
     (out / "long_run.md").write_text("\n".join(rows) + "\n")
-    if args.readme is not None:
-        args.readme.write_text(replace_block(args.readme.read_text(), "<!-- long-run:begin -->",
-                                             "<!-- long-run:end -->", rows))
+    if args.docs is not None:
+        write_block(args.docs, "long-run", rows)
     print("\n".join(rows))
 
 

@@ -20,13 +20,15 @@ import sys
 import time
 from pathlib import Path
 
-from scoring import ABLATIONS, ERROR_COLUMNS, PAPER, baseline, cell, scores
+from hydra.utils import instantiate
 
 import glx
 from glx.outputs import RunDir, is_complete
+from glx.study.runs import ABLATIONS, PAPER
+from glx.study.stats import ERROR_COLUMNS, cell, error_ratios, random_baseline
 
 ROOT = Path(__file__).resolve().parents[1]
-#: name -> overrides; horizons per system come from the method's own files; each
+#: name -> overrides; horizons follow from each system's rollout length; each
 #: objective spelled out, so that a variant stays what it was when a default changes
 VARIANTS = {
     "random": ["method=random"],
@@ -41,7 +43,7 @@ VARIANTS = {
 
 def _mi_reach(system: str) -> list[str]:
     """MI scored on the last T steps after M steering-free steps: reach's horizons."""
-    reach = glx.compose([f"system={system}", "method=reach"]).method
+    reach = instantiate(glx.compose([f"system={system}", "method=reach"]).method)
     return ["method=mi", f"method.M={reach.M}", f"method.T={reach.T}"]
 
 
@@ -80,8 +82,8 @@ def variant_scores(out: Path, system: str, seeds: list[int], family: str,
     rnd = finals(out, system, "random", seeds, family)
     if not rnd:
         return {}
-    base = baseline(rnd)
-    return {name: scores(finals(out, system, name, seeds, family), base) for name in names}
+    base = random_baseline(rnd)
+    return {name: error_ratios(finals(out, system, name, seeds, family), base) for name in names}
 
 
 def section(out: Path, system: str, seeds: list[int], names: list[str]) -> list[str]:

@@ -35,16 +35,11 @@ import time
 from pathlib import Path
 
 from glx.outputs import PHASES, RunDir, is_complete
+from glx.study.paper import TABLE_2  # the paper's Table 2
 
 ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault("MUJOCO_GL", "disable")
 
-# Table 2 of the paper (seconds per run); Info on the reachers: 4 iterations only
-TABLE_2 = {
-    "cartpole": {"sepa": 101, "info": 786, "glob": 179, "iglob": 140},
-    "reacher2": {"sepa": 1221, "glob": 1933, "iglob": 1799, "info": 1499},
-    "reacher3": {"sepa": 5488, "glob": 7288, "iglob": 7342, "info": 3870},
-}
 INFO_4_ONLY = {"reacher2", "reacher3"}  # the paper's Info figure covers 4 iterations
 METHODS = tuple(TABLE_2["cartpole"])  # the methods of Table 2
 BEFORE = [

@@ -9,8 +9,8 @@ iteration's fit, as in a run) and then timed refitting on all N, then one iGlob
 ``propose`` is timed. A size whose process runs past ``--limit`` seconds (10 minutes)
 ends that model's column: larger sizes are not tried. Rows are kept in the results
 file's JSON, so an interrupted benchmark continues. Writes
-``benchmarks/results/scale.md`` (and, with ``--readme README.md``, the README's block
-between ``<!-- scale:begin -->`` and ``<!-- scale:end -->``).
+``benchmarks/results/scale.md`` (and, with ``--docs docs/performance.md``, that page's
+block ``scale``).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-from readme_blocks import replace_block
+from glx.study.blocks import write_block
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = {"exact_gp": [], "sgpr": ["model=sgpr"]}
@@ -93,8 +93,8 @@ def main() -> None:
     parser.add_argument("--limit", type=int, default=600, help="seconds a size may take")
     parser.add_argument("--results", type=Path, default=ROOT / "benchmarks/results/scale.md")
     parser.add_argument("--one", nargs=3, metavar=("SYSTEM", "MODEL", "N"))
-    parser.add_argument("--readme", type=Path, default=None,
-                        help="also write the tables between the README's scale markers")
+    parser.add_argument("--docs", type=Path, default=None,
+                        help="also write the tables into this page's block 'scale'")
     parser.add_argument("--note", default="",
                         help="the conditions of the measurement, written under the tables")
     args = parser.parse_args()
@@ -139,10 +139,9 @@ def main() -> None:
              *(x for s in args.systems for x in table(rows, s)),
              *([args.note, ""] if args.note else [])]
     args.results.write_text("\n".join(lines))
-    if args.readme is not None:
+    if args.docs is not None:
         tables = [x for s in args.systems for x in table(rows, s, heading=f"**{s}**")]
-        args.readme.write_text(replace_block(args.readme.read_text(), "<!-- scale:begin -->",
-                                             "<!-- scale:end -->", tables[:-1]))
+        write_block(args.docs, "scale", tables[:-1])
     print("\n".join(lines))
 
 

@@ -1,4 +1,4 @@
-"""Every dm_control suite task glx runs, timed: the README's table of suite tasks.
+"""Every dm_control suite task glx runs, timed: the table of suite tasks in docs/usage.md.
 
     python benchmarks/suite_tasks.py [--n-iter 2] [--method iglob] [--out DIR]
 
@@ -6,7 +6,7 @@ Runs ``python -m glx system=dmc system.task=<task> method=<method> n_iter=<n>`` 
 each task of ``system.task=list`` with the ``system=dmc`` defaults (41 actions per
 iteration, velocity limits estimated from the model), one run at a time (nothing
 else should run on the machine), and writes ``benchmarks/results/suite_tasks.md``
-and the README's table between ``<!-- suite:begin -->`` and ``<!-- suite:end -->``:
+and the block ``suite`` of ``docs/usage.md`` (``--docs``):
 per task the GP-state dimension, the estimated velocity limits, the in-loop
 seconds per iteration (median over the iterations) and the final one-step RMSE of
 the velocities beside the RMS of the box's velocity range. A task whose run dir
@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 from glx.outputs import RunDir, is_complete
+from glx.study.blocks import write_block
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -74,7 +75,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=ROOT / "outputs/benchmarks/suite_tasks")
     parser.add_argument("--results", type=Path,
                         default=ROOT / "benchmarks/results/suite_tasks.md")
-    parser.add_argument("--readme", type=Path, default=ROOT / "README.md")
+    parser.add_argument("--docs", type=Path, default=ROOT / "docs" / "usage.md",
+                        help="the page whose block 'suite' gets the table")
     parser.add_argument("--note", default="", help="appended to 'one run at a time'")
     args = parser.parse_args()
     names = tasks()
@@ -92,12 +94,7 @@ def main() -> None:
             "the box's velocity range (limit / √3).")
     args.results.parent.mkdir(parents=True, exist_ok=True)
     args.results.write_text("\n".join(["# dm_control suite tasks", "", head, "", *table, ""]))
-    text = args.readme.read_text()
-    begin, end = "<!-- suite:begin -->", "<!-- suite:end -->"
-    if begin in text and end in text:
-        before, rest = text.split(begin, 1)
-        args.readme.write_text(before + begin + "\n" + head + "\n\n" + "\n".join(table)
-                               + "\n" + end + rest.split(end, 1)[1])
+    write_block(args.docs, "suite", [head, "", *table])
     print("\n".join(table))
 
 

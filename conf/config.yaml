@@ -12,7 +12,7 @@ seed: 0
 resume: false        # true: continue this run dir (same settings); auto: where a checkpoint exists
 eval_initial: false  # also score the D_init model, as iteration 0
 progress: true       # tqdm bar over iterations
-torch_threads: 1     # intra-op threads; the GP matrices are small (see README, Speed)
+torch_threads: 1     # intra-op threads; the GP matrices are small (docs/performance.md)
 objective: onestep_score  # what python -m glx returns (for sweepers): a final record's value
 
 # Evaluation (paper §IV.B); each system file overrides the entries that differ.

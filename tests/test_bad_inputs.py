@@ -1,10 +1,10 @@
-"""Every mistake is one line, exit status 2, with nothing left behind — the README's
-table of bad inputs is this test's output.
+"""Every mistake is one line, exit status 2, with nothing left behind — the table of bad
+inputs in docs/usage.md is this test's output.
 
-Each input runs as ``python -m glx <input>`` in an empty directory. The README holds
-the table between ``<!-- bad-inputs:begin -->`` and ``<!-- bad-inputs:end -->``; the test
-fails if it is out of date, and ``GLX_WRITE_README=1 pytest tests/test_bad_inputs.py``
-writes it anew.
+Each input runs as ``python -m glx <input>`` in an empty directory. ``docs/usage.md``
+holds the table in its block ``bad-inputs`` (``<!-- bad-inputs:begin -->`` ...
+``<!-- bad-inputs:end -->``); the test fails if it is out of date, and
+``GLX_WRITE_DOCS=1 pytest tests/test_bad_inputs.py`` writes it anew.
 """
 
 from __future__ import annotations
@@ -16,9 +16,11 @@ from pathlib import Path
 
 import pytest
 
+from glx.study.blocks import write_block
+
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "MUJOCO_GL": "disable", "OMP_NUM_THREADS": "1"}
-BEGIN, END = "<!-- bad-inputs:begin -->", "<!-- bad-inputs:end -->"
+USAGE = ROOT / "docs" / "usage.md"
 BAD_XML = "<mujoco><worldbody><body><joint type='hinge' foo='1'/></body></worldbody></mujoco>"
 FREE_XML = ("<mujoco><worldbody><body name='torso'><freejoint/><geom size='0.1'/></body>"
             "</worldbody><actuator/></mujoco>")
@@ -115,14 +117,12 @@ def test_an_own_config_folder_is_searched_by_the_checks(tmp_path):
         check_overrides(["--config-dir", str(tmp_path), "method=mien"])
 
 
-def test_the_readme_table_is_this_tests_output(outcomes):
+def test_the_docs_table_is_this_tests_output(outcomes):
     table = _table([(what, args, said) for what, args, _, _, _, said in outcomes])
-    readme = ROOT / "README.md"
-    text = readme.read_text()
-    head, rest = text.split(BEGIN, 1)
-    current = rest.split(END, 1)[0].strip()
-    if os.environ.get("GLX_WRITE_README"):
-        readme.write_text(f"{head}{BEGIN}\n{table}\n{END}{rest.split(END, 1)[1]}")
+    if os.environ.get("GLX_WRITE_DOCS"):
+        write_block(USAGE, "bad-inputs", [table])
         return
-    assert current == table, ("the README's table of bad inputs is out of date: run "
-                              "GLX_WRITE_README=1 pytest tests/test_bad_inputs.py")
+    current = USAGE.read_text().split("<!-- bad-inputs:begin -->", 1)[1].split(
+        "<!-- bad-inputs:end -->", 1)[0].strip()
+    assert current == table, ("the table of bad inputs in docs/usage.md is out of date: "
+                              "run GLX_WRITE_DOCS=1 pytest tests/test_bad_inputs.py")

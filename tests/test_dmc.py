@@ -18,7 +18,7 @@ from glx.systems.physics import unsupported_reason
 
 TASKS = ["pendulum/swingup", "acrobot/swingup", "cartpole/swingup", "reacher/easy",
          "point_mass/easy", "finger/spin"]
-#: what ``suite.load`` + ``unsupported_reason`` of every suite task gives (the README's
+#: what ``suite.load`` + ``unsupported_reason`` of every suite task gives (docs/usage.md's
 #: suite table; measured with dm_control 1.0.x)
 SUPPORTED = [
     "acrobot/swingup", "acrobot/swingup_sparse", "ball_in_cup/catch", "cartpole/balance",

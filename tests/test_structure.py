@@ -24,6 +24,9 @@ FORBIDDEN = {
     # the report reads run dirs through glx.outputs and never rebuilds a run's parts
     "glx.report": ("glx.systems", "glx.models", "glx.planning", "glx.methods",
                    "glx.evaluation", "glx.run", "glx.loop", "glx.build"),
+    # the study reads run dirs through the report (its methods from the catalog)
+    "glx.study": ("glx.systems", "glx.models", "glx.planning", "glx.evaluation", "glx.run",
+                  "glx.loop", "glx.build"),
 }
 
 
@@ -121,3 +124,43 @@ def test_the_paper_s_methods_are_marked_by_their_classes():
     assert set(new_methods()) == {n for n in method_names()
                                   if n not in paper_methods() and n != "random"}
     assert method_class("random").family == "baseline" and not method_class("random").in_paper
+
+
+def _glx_module_names(tree: ast.AST) -> set[str]:
+    """The names a script binds to glx modules (``import glx.x as y``, ``from glx.a import
+    b`` where ``b`` is a module)."""
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names |= {a.asname or a.name.split(".")[0] for a in node.names
+                      if a.name.startswith("glx")}
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("glx"):
+            names |= {a.asname or a.name for a in node.names
+                      if (GLX / Path(*node.module.split(".")[1:]) / f"{a.name}.py").is_file()}
+    return names
+
+
+def test_benchmarks_use_public_glx_names_and_patch_nothing():
+    """A benchmark observes glx through its public API: no ``_private`` name imported or
+    reached, no attribute of a glx module reassigned, no monkeypatching."""
+    bad = []
+    for path in sorted((ROOT / "benchmarks").glob("*.py")):
+        tree = ast.parse(path.read_text())
+        modules = _glx_module_names(tree)
+        for node in ast.walk(tree):
+            where = f"{path.name}:{getattr(node, 'lineno', '?')}"
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("glx"):
+                bad += [f"{where} imports {a.name}" for a in node.names
+                        if a.name.startswith("_") or "._" in node.module]
+            elif isinstance(node, ast.Attribute) and node.attr.startswith("_") and \
+                    isinstance(node.value, ast.Name) and node.value.id in modules:
+                bad.append(f"{where} reaches {node.value.id}.{node.attr}")
+            elif isinstance(node, ast.Assign | ast.AugAssign):
+                targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+                bad += [f"{where} reassigns {t.value.id}.{t.attr}" for t in targets
+                        if isinstance(t, ast.Attribute) and isinstance(t.value, ast.Name)
+                        and t.value.id in modules]
+            elif isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and \
+                    node.func.id == "setattr":
+                bad.append(f"{where} calls setattr")
+    assert not bad, f"benchmarks reach into glx's internals: {bad}"

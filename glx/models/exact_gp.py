@@ -30,7 +30,7 @@ class ExactGPModel(DynamicsModel):
     (``glx.models.gpytorch_reference``); float64 throughout. Prediction goes
     through an ``ExactPredictor`` built once per fit.
 
-    Scaling (documented in the README), held as the public transforms
+    Scaling (documented in docs/decisions.md), held as the public transforms
     ``input_transform``, ``outcome_transform`` and ``targets``
     (``glx.models.transforms``): inputs are mapped to ``[-1, 1]`` with fixed
     bounds (the GP state over the evaluation box and the action bounds), never

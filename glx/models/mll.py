@@ -55,10 +55,9 @@ def log_marginal_likelihood(z: Tensor, y: Tensor, lengthscale: Tensor, outputsca
 #: rows of a batch evaluated together by ``mll_and_grad``: about four `N x N`
 #: float64 buffers per row are alive at once, kept under this many bytes. Small
 #: chunks are faster, not only leaner: their buffers stay in cache, and past 32 MB
-#: glibc maps every buffer anew (each page then faults on first touch). One
-#: evaluation, 15 rows at N = 205 (the cart-pole's last fit): 16.5 ms in one batch,
-#: 12.0 ms in chunks of 4; 9 rows at N = 1500: 1.21 s with 512 MB chunks, 0.90 s
-#: row by row (one thread; the same numbers, bit for bit)
+#: glibc maps every buffer anew (each page then faults on first touch): about 25 %
+#: off an evaluation at N = 205 and at N = 1500 (``docs/performance.md``), the same
+#: numbers bit for bit
 CHUNK_BYTES = 8 * 2**20
 
 

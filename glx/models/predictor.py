@@ -2,10 +2,9 @@
 
 Pure torch, no GPyTorch: a shooting planner calls the model thousands of times in
 sequence, and GPyTorch's posterior re-enters its linear-operator machinery on every
-call. On a 41-step mean rollout with gradients (cart-pole, N = 205, 8 restarts),
-this predictor called step by step was about 20x faster than GPyTorch's posterior
-(``python benchmarks/speed.py`` on a shared 2-core machine: 20-41 ms against
-495-830 ms over runs); the fused rollout's own gain is in ``docs/design.md``.
+call. Why by hand: speed — called step by step this predictor was about 20x faster
+than GPyTorch's posterior on a 41-step rollout with gradients, and the fused rollout
+about 2x faster again (``docs/performance.md``).
 """
 
 from __future__ import annotations
@@ -246,10 +245,9 @@ def _inputs(f0: Tensor, actions: Tensor) -> Tensor:
     the actions filled in; each step writes its state into row ``t``.
 
     Why: a step is bound by its op count, and a ``torch.cat([f, u_t])`` per step was its
-    costliest op (torch.profiler, b = 8, N = 205); one copy into a buffer is cheaper.
-    Together with the gathers ``solve_bounded`` skips while every restart runs, four
-    cart-pole steering solves went from 2.09 s to 1.96 s (median of 3 alternating runs),
-    the same numbers bit for bit.
+    costliest op (torch.profiler, b = 8, N = 205); one copy into a buffer is cheaper, by
+    6 % of a steering solve with the gathers ``solve_bounded`` skips
+    (``docs/performance.md``), the same numbers bit for bit.
     """
     b, horizon, d_u = actions.shape
     inputs = actions.new_empty(horizon, b, f0.shape[-1] + d_u)

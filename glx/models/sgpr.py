@@ -83,8 +83,8 @@ def greedy_inducing(z: Tensor, lengthscale: Tensor, outputscale: Tensor, m_point
     zs, _, sq = centre(z[None] / lengthscale[:, None, :])  # m x N x D
     residual = outputscale[:, None].expand(m, n).clone()
     # the factor's columns stored as rows (m x M x N), so that each step's correction is
-    # one batched matrix-vector product over contiguous rows: 6.7 s -> 1.0 s at N = 1500,
-    # M = 256, 25 outputs, one thread (against the elementwise form it replaced)
+    # one batched matrix-vector product over contiguous rows: about 7x faster than the
+    # elementwise form it replaced (docs/performance.md)
     factor = torch.zeros(m, count, n, dtype=z.dtype)
     chosen = torch.zeros(m, count, dtype=torch.long)
     rows = torch.arange(m)
@@ -146,8 +146,7 @@ def _sq_dist_grad(w: Tensor, a: Tensor, b: Tensor) -> Tensor:
 #: rows of a batch evaluated together by ``titsias_bound_and_grad``: their `M x N`
 #: buffers kept under this many bytes. Larger buffers come from fresh memory maps
 #: (glibc maps anything over 32 MB anew), and touching each new page cost as much as
-#: the products: 0.62 s in one batch of 25 outputs, 0.43 s in chunks of 2
-#: (N = 1500, M = 256, one thread)
+#: the products: 30 % off an evaluation at N = 1500, M = 256 (docs/performance.md)
 CHUNK_BYTES = 8 * 2**20
 
 
@@ -165,9 +164,8 @@ def titsias_bound_and_grad(z: Tensor, y: Tensor, inducing: Tensor,
     ``log sf2`` and itself times the squared scaled difference in ``log l_d``.
     Why by hand: autograd's backward of the bound took twice its forward through its
     triangular solves and products; here the data enter through three `M x N x M`
-    products (``phi``, ``S`` and ``X_P phi``), the rest is `M x M` or elementwise. At
-    N = 1500, M = 256, 25 outputs, one thread: 1.95 s with autograd, 0.45 s by hand (and a whole
-    cheetah/run refit at N = 1000 from 44 s to 15 s, ``benchmarks/results/scale.md``).
+    products (``phi``, ``S`` and ``X_P phi``), the rest is `M x M` or elementwise: about
+    4x faster than autograd (``docs/performance.md``).
 
     Returns:
         ``(F, dF/dlog_params)``: `b` and `b x (D+2)`; NaN where a factor does not exist.

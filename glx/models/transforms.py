@@ -1,7 +1,7 @@
 """A GP model's scalings and targets, as small objects any model holds.
 
 After botorch's ``InputTransform`` / ``OutcomeTransform`` (``Normalize``,
-``Standardize``), with the choices glx documents in its README:
+``Standardize``), with the choices glx documents in docs/decisions.md:
 
 * ``BoundsInputTransform``: the GP input ``(GP state, action)`` to ``[-1, 1]`` with
   fixed bounds (never bounds learned from the growing data), keeping only the inputs

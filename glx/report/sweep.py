@@ -25,8 +25,9 @@ from glx.outputs import CONFIG, HYDRA, Record, RunDescription, RunDir, reached_t
 # settings that never split a group: the seed is what a group averages over; the
 # rest change how a run is executed, not what it computes
 NOT_SETTINGS = ("seed", "resume", "progress", "torch_threads")
-# copies of other settings in a resolved config (``horizons.`` in runs of glx < 0.2)
-COPIES = ("horizons.", "method.planner.")
+# copies of other settings in a resolved config (``horizons.`` in runs of glx < 0.2; the
+# method's ``rollout_length`` is the run's, passed to it by its YAML)
+COPIES = ("horizons.", "method.planner.", "method.rollout_length")
 # settings a system works out itself (``System.resolved_settings``): they follow from
 # the others, so they never name a group (``report.md`` lists them)
 DERIVED = ("system.velocity_limit",)

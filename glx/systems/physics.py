@@ -92,7 +92,7 @@ class MujocoSim:
 
     Raw bindings rather than dm_control's ``Physics``: for the per-sample
     set-state/step calls glx makes (1250 one-step evaluation states on the
-    reacher) they took 31 ms against 78 ms (``python benchmarks/speed.py``).
+    reacher) they took 2.5x less time (``docs/performance.md``).
 
     Checks, once, that glx can use the model (``unsupported_reason``): hinge and
     slide joints only (the state is joint positions and velocities), at least one

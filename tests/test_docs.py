@@ -1,4 +1,5 @@
-"""The README's code runs as written: the model example and the load_run example."""
+"""The docs' code runs as written: the model example of docs/extending.md and the
+load_run example of docs/usage.md (the README's Python block: tests/test_api.py)."""
 
 from __future__ import annotations
 
@@ -14,17 +15,19 @@ from omegaconf import OmegaConf, open_dict
 from glx.models import DynamicsModel
 from glx.run import run
 
-README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
-def _python_blocks(section: str) -> list[str]:
-    body = README.split(f"## {section}", 1)[1].split("\n## ", 1)[0]
+def _python_blocks(page: str, section: str) -> list[str]:
+    """The ``python`` code blocks of section ``section`` (a heading) of ``docs/<page>``."""
+    text = (DOCS / page).read_text()
+    body = text.split(f"# {section}\n", 1)[1].split("\n## ", 1)[0]
     return re.findall(r"```python\n(.*?)```", body, flags=re.S)
 
 
 @pytest.fixture
 def linear_module(tmp_path, monkeypatch):
-    (block,) = _python_blocks("Extending glx")
+    (block,) = _python_blocks("extending.md", "Extending glx")
     (tmp_path / "readme_models.py").write_text(block)
     monkeypatch.syspath_prepend(str(tmp_path))
     import readme_models
@@ -32,7 +35,7 @@ def linear_module(tmp_path, monkeypatch):
     sys.modules.pop("readme_models", None)
 
 
-def test_readme_model_runs_in_the_loop_and_reloads(linear_module, small_cfg, tmp_path):
+def test_the_model_example_runs_in_the_loop_and_reloads(linear_module, small_cfg, tmp_path):
     cfg = small_cfg("method=iglob", "n_iter=1")
     with open_dict(cfg):
         cfg.model = OmegaConf.create({"_target_": "readme_models.LinearModel", "ridge": 1e-6})
@@ -64,8 +67,8 @@ def test_dynamics_model_load_refuses_a_foreign_file(tmp_path):
         DynamicsModel.load(tmp_path / "y.pt")
 
 
-def test_readme_load_run_example(small_cfg, tmp_path):
-    (block,) = _python_blocks("Outputs")
+def test_the_load_run_example(small_cfg, tmp_path):
+    (block,) = _python_blocks("usage.md", "Outputs")
     run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path)
     scope: dict = {}
     exec(block.replace("outputs/runs/<time>_iglob_cartpole_seed0", str(tmp_path)), scope)
