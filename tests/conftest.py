@@ -14,7 +14,10 @@ from omegaconf import DictConfig
 import glx  # noqa: F401  (registers the typed config schema)
 
 os.environ.setdefault("MUJOCO_GL", "disable")
-torch.set_num_threads(1)  # glx's run default: the GP matrices are too small to thread
+# glx's run default: the GP matrices are too small to thread. CI runs the numerical tests
+# a second time with GLX_TEST_THREADS=2, so that a comparison which only holds for one
+# summation order fails there (multithreaded reductions and BLAS calls sum in other orders)
+torch.set_num_threads(int(os.environ.get("GLX_TEST_THREADS", "1")))
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
 # A loop small enough for a test: 12 actions per iteration (every method derives its

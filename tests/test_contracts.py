@@ -10,6 +10,7 @@ from __future__ import annotations
 import pytest
 import torch
 from conftest import CONF, compose_cfg
+from tolerances import ulps
 
 from glx.build import build
 
@@ -59,8 +60,11 @@ def test_step_is_batched_finite_and_deterministic(system):
     assert nxt.shape == (7, system.d_x) and nxt.dtype == D
     assert bool(torch.isfinite(nxt).all())
     assert torch.equal(nxt, system.step(x, u))
-    # one row at a time gives the batch's answer
-    torch.testing.assert_close(system.step(x[2:3], u[2:3]), nxt[2:3], rtol=0, atol=1e-12)
+    # one row at a time gives the batch's answer, up to the few ulps by which vectorised
+    # and scalar sin/cos (the states' encoding, the cart-pole's RK4) may round apart,
+    # 64 ulps of the state's size over a step's sub-steps
+    tol = ulps(max(1.0, float(nxt.abs().max())), 64)
+    torch.testing.assert_close(system.step(x[2:3], u[2:3]), nxt[2:3], rtol=0, atol=tol)
     # actions beyond the bounds act as the bounds
     big = system.u_max.expand(7, -1) * 10
     torch.testing.assert_close(system.step(x, big), system.step(x, system.u_max.expand(7, -1)))
@@ -73,16 +77,18 @@ def test_step_and_rollout_take_one_state_as_well_as_a_batch(system):
     batch = system.step(x, u)
     one = system.step(x[1], u[1])  # `d_x`, `d_u` -> `d_x`
     assert one.shape == (system.d_x,)
-    torch.testing.assert_close(one, batch[1], rtol=0, atol=1e-12)
+    tol = ulps(max(1.0, float(batch.abs().max())), 64)  # one row vs a batch, as above
+    torch.testing.assert_close(one, batch[1], rtol=0, atol=tol)
     assert system.step(system.x0, system.u_max).shape == (system.d_x,)
     # a rollout from one start state `d_x`: one sequence, or every sequence of a batch
     actions = system.sample_actions(4, gen)
     from_x = system.rollout(actions, x[1])
     assert from_x.shape == (5, system.d_x) and torch.equal(from_x[0], x[1])
-    torch.testing.assert_close(from_x[1], system.step(x[1], actions[0]), rtol=0, atol=1e-12)
+    tol = ulps(max(1.0, float(from_x.abs().max())), 64)
+    torch.testing.assert_close(from_x[1], system.step(x[1], actions[0]), rtol=0, atol=tol)
     both = system.rollout(torch.stack([actions, actions]), x[1])
     assert both.shape == (2, 5, system.d_x)
-    torch.testing.assert_close(both[1], from_x, rtol=0, atol=1e-12)
+    torch.testing.assert_close(both[1], from_x, rtol=0, atol=tol)
     torch.testing.assert_close(system.rollout(actions, x[1:2]), from_x, rtol=0, atol=0)
     # mixed or wrong shapes are refused by name, not an IndexError deep inside
     for bad in [(x, u[0]), (x[0], u), (x[:, :-1], u), (x[0], u[0, :0])]:
@@ -96,6 +102,9 @@ def test_box_round_trip_and_features(system):
     q = _box_samples(system, 50)
     x = system.from_box(q)
     assert x.shape == (50, system.d_x)
+    # box -> state -> box: atan2 of cos/sin, and Reacher-v2's velocities through a solve
+    # with J(θ), whose condition number near the singular set amplifies the rounding;
+    # measured here at most 4.4e-16 over every system, 1e-9 a wide margin
     torch.testing.assert_close(system.to_box(x), q, rtol=0, atol=1e-9)
     f = system.features(x)
     assert f.shape == (50, system.d_f) and bool(torch.isfinite(f).all())
@@ -122,7 +131,7 @@ def test_rollout_starts_at_x0_and_chains_steps(system):
     assert states.shape == (7, system.d_x)
     assert torch.equal(states[0], system.x0)
     torch.testing.assert_close(states[1], system.step(system.x0[None], actions[:1])[0],
-                               rtol=0, atol=1e-12)
+                               rtol=0, atol=ulps(max(1.0, float(states.abs().max())), 64))
     batch = system.rollout(torch.stack([actions, actions]))
     assert batch.shape == (2, 7, system.d_x) and torch.equal(batch[0], batch[1])
     assert torch.equal(batch[0], states)

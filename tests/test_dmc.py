@@ -11,6 +11,7 @@ import mujoco
 import numpy as np
 import pytest
 import torch
+from tolerances import ulps
 
 from glx.systems import DmcSystem, dmc
 from glx.systems.dmc import load_task, supported_tasks
@@ -48,7 +49,9 @@ def test_step_matches_the_suites_own_physics(task):
     assert system.u_min.tolist() == list(np.broadcast_to(spec.minimum, spec.shape))
     # x0 is the state the task's initialize_episode set under the seed
     expected = system.encode(np.array(physics.data.qpos)[None], np.array(physics.data.qvel)[None])
-    torch.testing.assert_close(system.x0, expected[0], rtol=0, atol=1e-12)
+    # the same encoding of the same qpos, qvel (one row vs a batch of one: a few ulps)
+    torch.testing.assert_close(system.x0, expected[0], rtol=0,
+                               atol=ulps(max(1.0, float(expected.abs().max())), 64))
     gen = torch.Generator().manual_seed(0)
     x = system.sample_states(3, gen)
     u = system.sample_actions(3, gen)
@@ -61,6 +64,9 @@ def test_step_matches_the_suites_own_physics(task):
         physics.set_control(u[b].numpy())
         physics.step(n_sub)
         ref = system.encode(np.array(physics.data.qpos)[None], np.array(physics.data.qvel)[None])
+        # the same MuJoCo steps through the raw bindings and through dm_control's
+        # Physics (its own state handling between sub-steps): identical here; 1e-9 for
+        # MuJoCo builds whose sub-steps take other vectorised paths
         torch.testing.assert_close(ours[b], ref[0], rtol=0, atol=1e-9)
 
 

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import torch
 from scipy.stats import multivariate_normal
+from tolerances import ulps
 
 from glx.evaluation import Evaluator, exploration_ratio, mape, rmse
 from glx.models.base import DynamicsModel, gaussian_entropy
@@ -33,11 +34,12 @@ def test_entropy_matches_scipy():
     var = torch.tensor([[0.3, 1.7, 4e-4], [2.0, 2.0, 2.0]], dtype=D)
     for row in var:
         ref = multivariate_normal(mean=np.zeros(3), cov=np.diag(row.numpy())).entropy()
-        assert abs(float(gaussian_entropy(row)) - ref) < 1e-12
+        # two formulas of d/2 ln(2 pi e) + 1/2 sum ln var (values ~5): a few roundings
+        assert abs(float(gaussian_entropy(row)) - ref) < ulps(abs(ref) + 5, 8)
     # one dimension: eq. 10's 1/2 (1 + ln(2 pi s^2))
     s2 = 0.37
     assert abs(float(gaussian_entropy(torch.tensor([s2], dtype=D)))
-               - 0.5 * (1 + math.log(2 * math.pi * s2))) < 1e-12
+               - 0.5 * (1 + math.log(2 * math.pi * s2))) < ulps(2, 8)
 
 
 def test_exploration_ratio_hand_example():
@@ -81,6 +83,8 @@ def test_evaluator_scores_the_true_dynamics_as_perfect():
     result = ev(_TrueModel(sys), sys.rollout(sys.sample_actions(30, torch.Generator())))
     for family in ("onestep_rmse", "longterm_rmse"):
         assert set(result[family]) == set(sys.feature_names)
+        # the model is the true step itself: the RMSE is 0 up to the evaluator's own
+        # rounding of one-step and 5-step values (|x| < 40), far below any model's error
         assert max(result[family].values()) < 1e-9
     assert 0 < result["exploration_ratio"] <= 1
 

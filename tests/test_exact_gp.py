@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 import torch
+from tolerances import condition_number, conditioned, reordered_sum
 
 from glx.build import model_kwargs
 from glx.models import DynamicsModel, ExactGPModel, ExactPredictor
@@ -44,17 +45,27 @@ def test_predictor_matches_hand_computed_posterior():
     pred = ExactPredictor.build(x, y[None], ls[None], torch.tensor([sf2], dtype=D),
                                 torch.tensor([sn2], dtype=D))
     mean, var = pred(z)
-    torch.testing.assert_close(mean[:, 0], mean_ref, rtol=0, atol=1e-10)
-    torch.testing.assert_close(var[:, 0], var_ref, rtol=0, atol=1e-10)
+    # two solves of K (condition number kappa) in different orders: the mean's terms
+    # k_i alpha_i and the variance's k' K^-1 k (at most sf2) round within kappa eps
+    kappa, n = condition_number(kxx), len(x)
+    alpha = torch.linalg.solve(kxx, y)
+    torch.testing.assert_close(mean[:, 0], mean_ref, rtol=0,
+                               atol=conditioned(kappa, n, sf2 * float(alpha.abs().sum())))
+    torch.testing.assert_close(var[:, 0], var_ref, rtol=0, atol=conditioned(kappa, n, sf2))
 
 
 @pytest.mark.parametrize("target", ["next", "delta"])
 def test_fast_predictor_matches_gpytorch_posterior(target):
     """To 1e-8 in mean and variance, near the data and across the evaluation box.
 
-    With the default noise floor (1e-6) the kernel matrix can reach a condition
-    number near 1e9, where both implementations' rounding alone differs by ~1e-7;
-    the box-wide comparison therefore uses the libraries' common floor 1e-4.
+    Two implementations of eqs. 5-6 round differently through K's Cholesky factor,
+    whose condition number reaches 1e8 (noise floor 1e-4) to 2e10 (1e-6) here; the
+    worst-case bound (``tolerances.conditioned``) would allow 1e-4, so the tolerance is
+    a measured one: the differences measured here are at most 1.0e-9 in the mean and
+    3.6e-10 in the variance (scaled units, where the signal variance is up to 300), and
+    1e-8 leaves a margin of 10 while still failing on a missing noise term (1e-4) or a
+    length-scale off by one part in 1e5. The box-wide comparison uses the libraries'
+    common floor 1e-4.
     """
     sys, f, u, f_next = _data()
     gen = torch.Generator().manual_seed(3)
@@ -229,7 +240,10 @@ def test_hand_written_backward_matches_autograd(variance):
     mean, var, *_ = pred._forward(z2, variance)  # plain torch ops, autograd's gradient
     var = None if var is None else var.T * pred.var_scale
     (g_ref,) = torch.autograd.grad(loss(mean.T, var), z2)
-    torch.testing.assert_close(g_ours, g_ref, rtol=1e-9, atol=1e-9)
+    # the same derivative by hand and by autograd: sums over N = 80 training points of
+    # terms up to |alpha| sf2 / l (scaled units), in other orders
+    scale = float(pred.alpha.abs().max() * pred.outputscale.max() * pred.weight.abs().max())
+    torch.testing.assert_close(g_ours, g_ref, rtol=0, atol=reordered_sum(80, 80 * scale))
     m1, v1 = pred(z, variance)
     assert torch.equal(m1, mean.T.detach()) and (v1 is None) == (not variance)
 
@@ -253,5 +267,9 @@ def test_fused_rollout_matches_step_by_step_autograd(kw):
         states, var = rollout(x0, a)
         grads.append((states, var, *torch.autograd.grad((states * w_s).sum() + (var * w_v).sum(),
                                                        (x0, a))))
+    # 7 steps, each the same prediction by two orders of the same ops; a step's rounding
+    # (a sum over N = 59 points of terms up to |alpha| sf2, about 1e5 in output units:
+    # reordered_sum gives 1.3e-9 a step) carried on through the rollout. Measured here:
+    # at most 1.6e-12 apart (values and gradients); 1e-9 leaves a margin of 600
     for ours, ref in zip(*grads, strict=True):
         torch.testing.assert_close(ours, ref, rtol=1e-9, atol=1e-9)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import gpytorch
 import pytest
 import torch
+from tolerances import reordered_sum
 from torch.distributions import MultivariateNormal
 
 from glx.build import model_kwargs
@@ -50,8 +51,11 @@ def test_covariance_matches_gpytorch_and_the_predictive_variance(fitted):
     cov = model.covariance(pts, pts)
     torch.testing.assert_close(cov, _gpytorch_covariance(model, f, u), rtol=0, atol=1e-8)
     _, var = model.predict(f, u)  # the diagonal plus the noise is eq. 6's variance
+    # eq. 6's variance by two orders of the same products: a sum over the N = 60 training
+    # points of terms up to the signal variance (in output units)
+    signal = float((model.outputscale * model.y_scale**2).max())
     torch.testing.assert_close(cov.diagonal(dim1=-2, dim2=-1).T + model.noise_variance(), var,
-                               rtol=0, atol=1e-10)
+                               rtol=0, atol=reordered_sum(60, 60 * signal))
 
 
 def _rollout_inputs(model, f0, actions, start):

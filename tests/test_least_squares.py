@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 from scipy.optimize import least_squares, lsq_linear
+from tolerances import ulps
 
 from glx.planning.least_squares import solve_bounded
 
@@ -29,6 +30,8 @@ def test_bounded_linear_least_squares_matches_scipy(seed):
     x0 = lo + (hi - lo) * torch.rand(3, 5, generator=gen, dtype=D)
     res = solve_bounded(_linear(a, y), x0, lo, hi, maxiter=200)
     for k in range(3):
+        # two solvers' stopping tests: x within scipy's own convergence (measured here
+        # within 3.3e-9); the cost, flat at its minimum, to second order in that
         np.testing.assert_allclose(res.x[k].numpy(), ref.x, atol=1e-7)
         assert float(res.cost[k]) == pytest.approx(2 * ref.cost, rel=1e-9)
     assert bool(res.converged.all()) and bool((res.iterations < 200).all())
@@ -53,6 +56,7 @@ def test_nonlinear_with_an_active_bound_matches_scipy_trf(upper, expected):
     np.testing.assert_allclose(ref.x, expected, atol=1e-6)
     for k in range(3):
         np.testing.assert_allclose(res.x[k].numpy(), expected, atol=1e-6)
+        # no worse than scipy's, with an absolute slack for the zero minimum (upper = 2)
         assert float(res.cost[k]) <= 2 * ref.cost + 1e-12
 
 
@@ -62,7 +66,10 @@ def test_restarts_are_independent_problems():
     together = solve_bounded(_rosenbrock, x0, lo, hi)
     for k in range(3):
         alone = solve_bounded(_rosenbrock, x0[k:k + 1], lo, hi)
-        assert torch.equal(alone.x[0], together.x[k])
+        # the same iterations; a batch of one may take other BLAS kernels than a batch of
+        # three (identical here), so the points agree to a few ulps of the path's scale
+        # (|x| <= 2, 16 ulps a step over at most 100 steps)
+        torch.testing.assert_close(alone.x[0], together.x[k], rtol=0, atol=ulps(2, 1600))
         assert int(alone.iterations[0]) == int(together.iterations[k])
 
 
@@ -90,7 +97,11 @@ def test_the_rollout_jacobian_is_exact(gp_steering):
     f0 = system.features(system.x0).expand(3, -1)
     states, jac = model.mean_rollout_jacobian(f0, a)
     ref_states, ref_jac = DynamicsModel.mean_rollout_jacobian(model, f0, a)
-    torch.testing.assert_close(states, ref_states, rtol=0, atol=1e-12)
+    # the states: the same predictions in two loops (identical here), 64 ulps of |x|
+    torch.testing.assert_close(states, ref_states, rtol=0,
+                               atol=ulps(float(states.abs().max()), 64))
+    # forward and reverse mode sum the chain rule's products in other orders: measured
+    # here 1.6e-12 apart at |J| <= 0.37 (4e-12 relative); 1e-10 leaves a margin of 60
     torch.testing.assert_close(jac, ref_jac, rtol=1e-9, atol=1e-10)
     assert bool((jac[:, 0] == 0).all())  # x0 does not depend on the actions
 

@@ -7,6 +7,7 @@ import math
 import pytest
 import torch
 from conftest import random_rollout
+from tolerances import ulps
 
 from glx.build import model_kwargs
 from glx.models import ExactGPModel
@@ -39,6 +40,9 @@ def test_eq3_matches_gpytorch_exact_marginal_log_likelihood():
     gp.train()
     with ref_gp.exact_settings():
         ref = ExactMarginalLogLikelihood(gp.likelihood, gp)(gp(*gp.train_inputs), y) * len(z)
+    # two implementations through K's factor (condition number 3.4e7 here): measured
+    # 1.7e-12 apart, relative; the worst-case bound kappa eps (7e-9) is needlessly loose,
+    # and 1e-10 leaves a margin of 60
     torch.testing.assert_close(ours, ref.detach(), rtol=1e-10, atol=0)
 
 
@@ -49,7 +53,10 @@ def test_closed_form_gradient_matches_autograd():
     e = t.exp()
     ref = log_marginal_likelihood(z, y, e[:, :3], e[:, 3], e[:, 4])
     (ref_grad,) = torch.autograd.grad(ref.sum(), t)
-    torch.testing.assert_close(mll, ref.detach(), rtol=1e-12, atol=0)
+    # the same eq. 3 in place and out of place (identical here): a few roundings
+    torch.testing.assert_close(mll, ref.detach(), rtol=ulps(1, 64), atol=0)
+    # the closed form against autograd through the factor: measured 1.2e-11 apart at
+    # |grad| <= 2.3e3 (5e-15 relative); the tolerance is 1e-8 relative
     torch.testing.assert_close(grad, ref_grad, rtol=1e-8, atol=1e-8)
 
 
@@ -71,13 +78,16 @@ def test_each_output_is_its_own_problem():
     together = maximise_mll(z, y, starts, bounds)
     for j in range(3):
         alone = maximise_mll(z, y[j:j + 1], starts[j:j + 1], bounds)
-        torch.testing.assert_close(alone.mll, together.mll[j:j + 1], rtol=0, atol=0)
+        # the same iterations; batches of other sizes may take other BLAS kernels
+        # (identical here): a few ulps of eq. 3 a step
+        torch.testing.assert_close(alone.mll, together.mll[j:j + 1], rtol=ulps(1, 1024),
+                                   atol=0)
         assert alone.iterations == together.iterations[j:j + 1]
     # the best start wins: its eq. 3 is the largest of the starts run one at a time
     for j in range(3):
         per_start = [float(maximise_mll(z, y[j:j + 1], starts[j:j + 1, k:k + 1], bounds).mll)
                      for k in range(2)]
-        assert float(together.mll[j]) == pytest.approx(max(per_start), rel=1e-12)
+        assert float(together.mll[j]) == pytest.approx(max(per_start), rel=ulps(1, 1024))
 
 
 @pytest.mark.parametrize("seed", [0, 1])

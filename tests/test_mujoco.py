@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 import torch
+from tolerances import ulps
 
 from glx.run import run
 from glx.systems import MjcfSystem, Reacher2
@@ -70,6 +71,8 @@ def test_step_matches_hand_stepped_mujoco(name):
             expected.append(jacp[:2] @ vn)
         else:
             expected.append(vn)
+        # the same MuJoCo step; the fingertip velocity through MuJoCo's Jacobian and glx's
+        # own (identical up to a few ulps of |v| <= 25): 1e-9, far below a wrong geometry
         np.testing.assert_allclose(ours.numpy(), np.concatenate(expected), atol=1e-9)
 
 
@@ -86,7 +89,7 @@ def test_reacher2_geometry_and_velocity_is_the_fingertip_velocity():
     s12, c12 = math.sin(1.4), math.cos(1.4)
     expected = np.array([[-0.1 * s1 - 0.11 * s12, -0.11 * s12],
                          [0.1 * c1 + 0.11 * c12, 0.11 * c12]])
-    np.testing.assert_allclose(j, expected, atol=1e-12)
+    np.testing.assert_allclose(j, expected, atol=ulps(0.21, 8))  # sums of two sin/cos terms
     assert np.allclose(sys.sim.model.dof_armature, 1) and np.allclose(sys.sim.model.dof_damping, 1)
     assert np.allclose(sys.sim.model.actuator_gear[:, 0], 200)
 
@@ -95,7 +98,7 @@ def test_reacher2_geometry_and_velocity_is_the_fingertip_velocity():
 def test_x0_is_a_fixed_point_under_zero_action(name):
     sys = _systems()[name]
     x = sys.rollout(torch.zeros(50, sys.d_u, dtype=D))
-    assert torch.allclose(x, sys.x0.expand_as(x), atol=1e-12)
+    assert torch.allclose(x, sys.x0.expand_as(x), atol=ulps(1, 64))  # identical here
     assert torch.allclose(sys.step(sys.x0[None], torch.zeros(1, sys.d_u, dtype=D))[0], sys.x0)
 
 
@@ -121,8 +124,10 @@ def test_encode_decode_round_trip_away_from_singularity(name):
     qpos[:, 1] = np.sign(qpos[:, 1]) * np.clip(np.abs(qpos[:, 1]), 0.3, 2.8)
     qvel = rng.uniform(-8, 8, (20, sys.sim.model.nv))
     q2, v2 = sys.decode(sys.encode(qpos, qvel))
-    np.testing.assert_allclose(q2, qpos, atol=1e-10)
-    np.testing.assert_allclose(v2, qvel, atol=1e-8)
+    # atan2 of the encoded cos/sin, and the joint speeds through a solve with J(θ) away
+    # from its singular set (θ2 in [0.3, 2.8]: condition number below 1e3)
+    np.testing.assert_allclose(q2, qpos, atol=ulps(3, 64))
+    np.testing.assert_allclose(v2, qvel, atol=ulps(8, 1e3 * 64))
     x = sys.encode(qpos, qvel)
     torch.testing.assert_close(sys.from_box(sys.to_box(x)), x)
 
@@ -226,7 +231,8 @@ def test_reacher2_one_step_map_is_gyms_arm():
     gym = mujoco.MjModel.from_xml_string(GYM_REACHER_ARM)
     d = mujoco.MjData(gym)
     tip = mujoco.mj_name2id(gym, mujoco.mjtObj.mjOBJ_BODY, "fingertip")
-    assert sys_.sim.model.body_mass[-1] == pytest.approx(gym.body_mass[tip], rel=1e-12)
+    # MuJoCo's mass of one geom from its density in two models: a few roundings
+    assert sys_.sim.model.body_mass[-1] == pytest.approx(gym.body_mass[tip], rel=ulps(1, 64))
     rng = np.random.default_rng(3)
     for _ in range(10):
         qpos = np.array([rng.uniform(-3, 3), rng.choice([-1, 1]) * rng.uniform(0.3, 2.8)])
@@ -239,6 +245,8 @@ def test_reacher2_one_step_map_is_gyms_arm():
         mujoco.mj_jacBodyCom(gym, d, jacp, None, tip)  # the sphere's centre is the body's
         expected = np.concatenate([np.cos(d.qpos), np.sin(d.qpos), jacp[:2] @ d.qvel])
         ours = sys_.step(sys_.encode(qpos[None], qvel[None]), torch.from_numpy(u)[None])[0]
+        # the same step of the same arm in two models (MuJoCo's own Jacobian against
+        # glx's): a few ulps of |v| <= 50 here; 1e-9 far below a wrong geometry (1e-3)
         np.testing.assert_allclose(ours.numpy(), expected, rtol=0, atol=1e-9)
 
 
@@ -328,7 +336,8 @@ def test_excluded_joints_leave_the_state_and_are_held_at_x0(tmp_path):
         qn, vn, _, _ = _hand_step(xml, qpos[b], qvel[b], u[b].numpy())
         expected = full.encode(qn[None], vn[None])[0]
         torch.testing.assert_close(arm.step(x[b:b + 1], u[b:b + 1])[0],
-                                   expected[[0, 1, 4]], rtol=0, atol=1e-12)
+                                   expected[[0, 1, 4]], rtol=0,
+                                   atol=ulps(max(1.0, float(expected.abs().max())), 64))
     states = arm.rollout(arm.sample_actions(30, gen))
     assert states.shape == (31, 3) and torch.isfinite(states).all()
     with pytest.raises(ValueError, match=r"no joints \['nope'\] in the model"):

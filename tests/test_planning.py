@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 import torch
+from tolerances import ulps
 
 from glx.build import model_kwargs
 from glx.models import ExactGPModel
@@ -50,7 +51,10 @@ def test_restarts_are_independent_problems():
     alone = LbfgsbPlanner(restarts=1, maxiter=100)
     for k in range(3):
         single = alone.minimize(objective, lo, hi, torch.Generator(), initial=inits[k:k + 1])
-        assert float(single.fvals[0]) == pytest.approx(float(together.fvals[k]), abs=1e-12)
+        # the same iterations; a batch of one may round apart from a batch of three:
+        # 64 ulps of the objective's size (|f| < 2 on the box)
+        assert float(single.fvals[0]) == pytest.approx(float(together.fvals[k]),
+                                                       abs=ulps(2, 64))
         assert int(single.iterations[0]) == int(together.iterations[k])
     assert float(together.x) < 0  # the best restart is the global minimum near -0.72
 

@@ -259,7 +259,7 @@ def test_the_first_fit_failing_falls_back_to_the_initial_hyperparameters(small_c
     records = run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path)
     init = records[0].fit_init
     assert init["status"] == "failed" and init["fallback"] == "initial"
-    assert list(init["outputscale"].values()) == pytest.approx([1.0] * 5, rel=1e-12)
+    assert list(init["outputscale"].values()) == [1.0] * 5  # the initial values, as they are
     assert records[0].fit["status"] != "failed"
 
 
@@ -277,7 +277,7 @@ def test_a_cholesky_failure_escalates_jitter_and_is_recorded(small_cfg, tmp_path
     records = run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path)
     fit = records[0].fit
     # the second jitter level, relative to the largest diagonal entry, was used
-    assert fit["jitter"] == pytest.approx(pred.JITTERS[1] * calls[3], rel=1e-12)
+    assert fit["jitter"] == pred.JITTERS[1] * calls[3]  # the same product
     assert fit["status"] != "failed" and fit["fallback"] is None
     assert np.isfinite(records[0].onestep_rmse["y"])
 

@@ -10,6 +10,7 @@ import pytest
 import torch
 from conftest import CONF, compose_cfg, random_rollout
 from test_contracts import _system_overrides
+from tolerances import EPS, condition_number
 from torch.distributions import MultivariateNormal
 
 from glx.build import build, model_kwargs
@@ -66,12 +67,25 @@ def test_the_hand_written_gradient_is_autograds(n, m_points, log_noise, monkeypa
     reference = titsias_bound(z, y, idx, leaf)
     (grad_ref,) = torch.autograd.grad(reference.sum(), leaf)
     bound, grad = sgpr.titsias_bound_and_grad(z, y, idx, theta)
-    torch.testing.assert_close(bound, reference.detach(), rtol=1e-9, atol=0.0)
-    torch.testing.assert_close(grad, grad_ref, rtol=1e-7, atol=1e-7 * float(grad_ref.abs().max()))
+    # The bound is a sum of terms far larger than itself (y'y / 2 s2 and N sf2 / 2 s2
+    # against |F|: 3e5 times at the noise e^-12), each through K_ZZ's factor, whose
+    # rounding grows with cond(K_ZZ)^(1/2): two orders of the computation (autograd's,
+    # another chunking) agree to 8 eps cond^(1/2) times that ratio, relative. Measured
+    # here at most 2.4e-10 in the third case (cond 1.3e4, a ratio near 1e7 on one output:
+    # the bound allows 5e-7; 8e-15 and 3e-14 in the other two); another CPU's BLAS saw
+    # 5.5e-11 between the chunked and the one-batch bound.
+    *_, k_zz, _, _, jitter = sgpr._kernels(z, idx, theta)
+    eye = torch.eye(idx.shape[1], dtype=D)
+    kappa = condition_number(k_zz + jitter[:, None, None] * eye)
+    sn2 = math.exp(log_noise)
+    terms = 0.5 * (y * y).sum(-1) / sn2 + 0.5 * n * sf2 / sn2
+    rel = 8 * EPS * math.sqrt(kappa) * float((terms / bound.abs()).max())
+    torch.testing.assert_close(bound, reference.detach(), rtol=rel, atol=0.0)
+    torch.testing.assert_close(grad, grad_ref, rtol=0, atol=rel * float(grad_ref.abs().max()))
     monkeypatch.setattr(sgpr, "CHUNK_BYTES", 1)
     chunked = sgpr.titsias_bound_and_grad(z, y, idx, theta)
-    torch.testing.assert_close(chunked[0], bound, rtol=1e-12, atol=0.0)
-    torch.testing.assert_close(chunked[1], grad, rtol=1e-7, atol=1e-9 * float(grad.abs().max()))
+    torch.testing.assert_close(chunked[0], bound, rtol=rel, atol=0.0)
+    torch.testing.assert_close(chunked[1], grad, rtol=0, atol=rel * float(grad.abs().max()))
 
 
 def test_greedy_selection_is_a_pivoted_cholesky():
