@@ -10,7 +10,7 @@ from torch import Tensor
 
 from glx.methods.base import Method, split_horizons
 from glx.models.base import DynamicsModel
-from glx.planning.base import Planner, PlanResult, SumOfSquares
+from glx.planning.base import Planner, PlanResult, Steering, SumOfSquares
 from glx.planning.objectives import (
     TrajectoryObjective,
     point_entropy,
@@ -150,10 +150,16 @@ class PlannedMethod(Method):
             return reach_residuals(model, f0.expand(len(z), -1), z.reshape(len(z), M, -1),
                                    f_target, Q, R, Q_T)
 
+        def rollout(actions: Tensor) -> Tensor:
+            with torch.no_grad():
+                return model.mean_rollout(f0.expand(len(actions), -1), actions,
+                                          variance=False)[0]
+
+        steering = Steering(f0, f_target, Q, R, Q_T, M, model.mean_jacobian, rollout)
         lower, upper = self._action_box(system, M)
         zero = torch.zeros(1, lower.numel(), dtype=DTYPE)
-        res = self.planner.minimize_squares(SumOfSquares(cost, residuals), lower, upper, gen,
-                                            initial=zero)
+        res = self.planner.minimize_squares(SumOfSquares(cost, residuals, steering), lower,
+                                            upper, gen, initial=zero)
         return res.x.reshape(M, -1), res
 
 

@@ -198,6 +198,31 @@ class DynamicsModel(ABC):
         jac = torch.stack(rows, dim=1).reshape(b, horizon + 1, -1, horizon * d_u)
         return states.detach(), jac
 
+    def mean_jacobian(self, f: Tensor, u: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """The predictive mean at a batch of points and its Jacobians, for multiple
+        shooting (every step of a trajectory linearised at once).
+
+        This default differentiates ``predict_mean`` by reverse mode, one output at a
+        time (points are independent, so one pass serves the whole batch); a model with
+        cheaper derivatives overrides it.
+
+        Args:
+            f: GP states, `P x d_f`; u: actions, `P x d_u`.
+
+        Returns:
+            ``(mean, d mean / d f, d mean / d u)``: `P x d_f`, `P x d_f x d_f` and
+            `P x d_f x d_u`.
+        """
+        with torch.enable_grad():
+            fg = f.detach().clone().requires_grad_(True)
+            ug = u.detach().clone().requires_grad_(True)
+            mean = self.predict_mean(fg, ug)
+            rows = [torch.autograd.grad(mean[:, i].sum(), (fg, ug), retain_graph=True,
+                                        allow_unused=True, materialize_grads=True)
+                    for i in range(mean.shape[-1])]
+        return (mean.detach(), torch.stack([r[0] for r in rows], dim=1),
+                torch.stack([r[1] for r in rows], dim=1))
+
     # ----------------------------------------------------------- persistence
     @abstractmethod
     def state(self) -> dict[str, Any]:

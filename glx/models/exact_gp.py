@@ -308,6 +308,20 @@ class ExactGPModel(DynamicsModel):
         with torch.no_grad():
             return self.predictor.mean_rollout_jacobian(f0, actions, self.targets.weights)
 
+    def mean_jacobian(self, f: Tensor, u: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """``DynamicsModel.mean_jacobian`` in closed form, every point in one batched call
+        (``ExactPredictor.mean_and_jacobian``)."""
+        self._require_fit("mean_jacobian")
+        d_f = f.shape[-1]
+        with torch.no_grad():
+            mean, jac = self.predictor.mean_and_jacobian(torch.cat([f, u], dim=-1))
+            mean = self.targets.to_next(f, mean)
+            df, du = jac[..., :d_f], jac[..., d_f:]
+            delta = self.targets.weights
+            if delta is not None:  # x_{t+1} = x_t + delta: the identity on those outputs
+                df = df + torch.diag(delta)
+        return mean, df, du
+
     def covariance_points(self, f: Tensor, u: Tensor) -> CovariancePoints:
         self._require_fit("covariance_points")
         return self.predictor.covariance_points(torch.cat([f, u], dim=-1))

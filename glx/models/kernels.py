@@ -13,7 +13,11 @@ then the ``|a|^2 + |b|^2 - 2 a.b`` expansion, clamped at zero. Three forms:
   adds ``log sf2`` inside the exponential instead of multiplying by ``sf2`` after it.
   That saves one `b x N` pass per prediction but rounds differently from
   ``sf2 * exp(.)``, so it is a separate function: merging the two would change
-  every planned trajectory in the last bits.
+  every planned trajectory in the last bits;
+* ``se_cross_kernel_biased``: the same kernel for many test points at once (multiple
+  shooting linearises every step of every start in one call), with the training
+  points' ``log sf2 - |x|^2 / 2`` cached: three passes over the `b x N` buffer instead
+  of six, where those passes, not the product, bound the time.
 """
 
 from __future__ import annotations
@@ -116,3 +120,19 @@ def se_cross_kernel_log(zs: Tensor, x_scaled_t: Tensor, x_sq: Tensor,
     """
     sq = torch.baddbmm((zs * zs).sum(-1, keepdim=True) + x_sq, zs, x_scaled_t, alpha=-2)
     return sq.clamp_min_(0.0).mul_(-0.5).add_(log_outputscale).exp_()
+
+
+def se_cross_kernel_biased(zs: Tensor, x_scaled_t: Tensor, bias: Tensor) -> Tensor:
+    """Eq. 2's test-to-training kernel as ``exp(z.x - |z|^2 / 2 + bias)``, in place.
+
+    Args:
+        zs: centred scaled test inputs, `m x B x D`.
+        x_scaled_t: centred scaled training inputs, transposed, `m x D x N`.
+        bias: ``log sf2 - |x_n|^2 / 2`` per training point, `m x 1 x N`.
+
+    Returns:
+        `m x B x N`; without ``se_cross_kernel_log``'s clamp of the squared distance at
+        zero, so an entry may exceed ``sf2`` by a rounding.
+    """
+    k = torch.baddbmm(bias, zs, x_scaled_t)
+    return k.add_((zs * zs).sum(-1, keepdim=True), alpha=-0.5).exp_()

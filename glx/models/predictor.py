@@ -16,7 +16,13 @@ from functools import cached_property
 import torch
 from torch import Tensor
 
-from glx.models.kernels import centre, se_cross_kernel, se_cross_kernel_log, se_kernel
+from glx.models.kernels import (
+    centre,
+    se_cross_kernel,
+    se_cross_kernel_biased,
+    se_cross_kernel_log,
+    se_kernel,
+)
 
 
 @dataclass(frozen=True)
@@ -133,6 +139,10 @@ class ExactPredictor:
         return self.outputscale.log()[:, None, None]
 
     @cached_property
+    def _bias3(self) -> Tensor:  # log sf2 - |x_n|^2 / 2, for se_cross_kernel_biased
+        return (self.outputscale.log()[:, None] - 0.5 * self.x_sq)[:, None, :]
+
+    @cached_property
     def _chol_inv(self) -> Tensor:
         return self.chol_inv_t.transpose(-1, -2).contiguous()
 
@@ -182,6 +192,22 @@ class ExactPredictor:
         `... x m x A x B` (the noise is not included)."""
         k = se_cross_kernel(a.zs, a.sq, b.zs, b.sq, self.outputscale)
         return (k - a.v.transpose(-1, -2) @ b.v) * self.var_scale[:, None, None]
+
+    def mean_and_jacobian(self, z: Tensor) -> tuple[Tensor, Tensor]:
+        """The latent mean at inputs ``z`` (`B x D`) and its Jacobian in ``z``, all at once.
+
+        ``d mu_j / d z = weight_j * (sum_n c_n xs_n - (sum_n c_n) zs)`` with
+        ``c_n = alpha_jn k_jn``, one matmul more than the mean (no autograd).
+
+        Returns:
+            ``(mean B x m, jacobian B x m x D)``, in output units.
+        """
+        zs = torch.addcmul(self._neg_center, z[None], self._weight3)  # m x B x D
+        k = se_cross_kernel_biased(zs, self._x_scaled_t, self._bias3)  # eq. 2, m x B x N
+        mean = torch.bmm(k, self._alpha3)[..., 0]
+        c = k.mul_(self._alpha_rows)
+        dzs = torch.baddbmm(zs * -mean[..., None], c, self.x_scaled)  # m x B x D
+        return mean.transpose(0, 1), (dzs * self._weight3).transpose(0, 1)
 
     def mean_rollout_jacobian(self, f0: Tensor, actions: Tensor, delta: Tensor | None
                               ) -> tuple[Tensor, Tensor]:

@@ -14,6 +14,37 @@ Objective = Callable[[Tensor], Tensor]
 Residuals = Callable[[Tensor], tuple[Tensor, Tensor]]
 
 
+#: ``(f P x d_f, u P x d_u) -> (mu P x d_f, d mu / d f P x d_f x d_f, d mu / d u P x d_f x d_u)``
+Linearisation = Callable[[Tensor, Tensor], tuple[Tensor, Tensor, Tensor]]
+
+
+@dataclass(frozen=True)
+class Steering:
+    """A reach cost through the GP mean (eqs. 14, 18) in the form multiple shooting needs.
+
+    ``sum_{t<M} [(x_t - x*)' Q (x_t - x*) + u_t' R u_t] + (x_M - x*)' Q_T (x_M - x*)``
+    subject to ``x_{t+1} = mu(x_t, u_t)``, ``x_0 = f0``, with diagonal weights.
+
+    Attributes:
+        f0: the start GP state, `d_f`; target: the GP-state target, `d_f`.
+        q, r, q_t: the diagonals of Q `d_f`, R `d_u` and Q_T `d_f`.
+        horizon: ``M``.
+        linearise: the mean and its Jacobians at a batch of points
+            (``DynamicsModel.mean_jacobian``).
+        rollout: the single-shooting mean rollout of actions `b x M x d_u` from ``f0``,
+            `b x (M+1) x d_f`.
+    """
+
+    f0: Tensor
+    target: Tensor
+    q: Tensor
+    r: Tensor
+    q_t: Tensor
+    horizon: int
+    linearise: Linearisation
+    rollout: Callable[[Tensor], Tensor]
+
+
 @dataclass(frozen=True)
 class SumOfSquares:
     """A problem whose objective is a sum of squares: ``cost(x) = |r(x)|^2``.
@@ -21,10 +52,13 @@ class SumOfSquares:
     Attributes:
         cost: the objective, `b x n` -> `b`, differentiable by autograd.
         residuals: ``r(x)`` and its Jacobian, for solvers that use the structure.
+        steering: the same problem as a reach cost through dynamics, for solvers that
+            shoot in parallel over time (``None``: none).
     """
 
     cost: Objective
     residuals: Residuals
+    steering: Steering | None = None
 
 
 @dataclass(frozen=True)
@@ -38,6 +72,8 @@ class PlanResult:
         iterations: L-BFGS-B iterations per restart, `b`.
         converged: restarts that stopped on a tolerance rather than ``maxiter``, `b`.
         runtime: wall time in seconds.
+        defect: for a multiple-shooting solution, the best restart's largest remaining
+            dynamics defect (``glx.planning.shooting``), else ``None``.
     """
 
     x: Tensor
@@ -46,16 +82,21 @@ class PlanResult:
     iterations: Tensor
     converged: Tensor
     runtime: float
+    defect: float | None = None
 
     def summary(self, prefix: str) -> dict[str, float | list[float]]:
-        """What to log: ``{prefix}/fval``, ``/iterations``, ``/time``, ... and the
-        per-restart values ``/fvals`` (a list: kept in ``metrics.jsonl`` only)."""
-        return {f"{prefix}/fval": self.fval,
-                f"{prefix}/fvals": self.fvals.tolist(),
-                f"{prefix}/fval_worst": float(self.fvals.max()),
-                f"{prefix}/iterations": float(self.iterations.float().mean()),
-                f"{prefix}/converged": float(self.converged.float().mean()),
-                f"{prefix}/time": self.runtime}
+        """What to log: ``{prefix}/fval``, ``/iterations``, ``/time``, ``/defect`` (where
+        there is one), ... and the per-restart values ``/fvals`` (a list: kept in
+        ``metrics.jsonl`` only)."""
+        out = {f"{prefix}/fval": self.fval,
+               f"{prefix}/fvals": self.fvals.tolist(),
+               f"{prefix}/fval_worst": float(self.fvals.max()),
+               f"{prefix}/iterations": float(self.iterations.float().mean()),
+               f"{prefix}/converged": float(self.converged.float().mean()),
+               f"{prefix}/time": self.runtime}
+        if self.defect is not None:
+            out[f"{prefix}/defect"] = self.defect
+        return out
 
 
 class Planner(ABC):

@@ -13,22 +13,27 @@ from glx.errors import PlanningError, numerical_errors
 from glx.optim import minimize_batched
 from glx.planning.base import Objective, Planner, PlanResult, SumOfSquares
 from glx.planning.least_squares import solve_bounded
+from glx.planning.shooting import solve_shooting
 from glx.types import DTYPE
 
 log = logging.getLogger(__name__)
+#: the solvers of sum-of-squares problems (``planner.least_squares``)
+SOLVERS = ("ms", "lm", "lbfgsb")
 
 
 class LbfgsbPlanner(Planner):
     """L-BFGS-B on a torch objective, all restarts solved together; sums of squares
-    (steering) by bounded Levenberg-Marquardt.
+    (steering) by multiple shooting or bounded Levenberg-Marquardt.
 
     botorch's ``fmin_l_bfgs_b_batched`` runs one independent L-BFGS-B per restart
     (own line search, own curvature memory, own stopping test) and evaluates the
     still-running ones in a single batched call, which is what a shooting
     objective vectorised over restarts wants. Gradients come from autograd.
-    A ``SumOfSquares`` problem is solved by ``glx.planning.least_squares`` from
-    ``lm_restarts`` starts (``least_squares="lm"``) or like any objective
-    (``"lbfgsb"``, the paper's formulation of glx < 0.2).
+    A ``SumOfSquares`` problem is solved from ``lm_restarts`` starts by lifted
+    Gauss-Newton multiple shooting where it states its dynamics (``least_squares="ms"``,
+    ``glx.planning.shooting``; otherwise as ``"lm"``), by single-shooting
+    Levenberg-Marquardt (``"lm"``, ``glx.planning.least_squares``: glx 0.2's), or like
+    any objective (``"lbfgsb"``, the paper's formulation of glx < 0.2).
 
     Args:
         restarts: random starting points, uniform in the box.
@@ -45,19 +50,23 @@ class LbfgsbPlanner(Planner):
 
     def __init__(self, *, restarts: int = 8, maxiter: int = 200, ftol: float = 1e-9,
                  gtol: float = 1e-6, maxcor: int = 10, least_squares: str = "lm",
-                 lm_restarts: int = 8, lm_maxiter: int = 100, lm_ftol: float = 1e-10) -> None:
+                 lm_restarts: int = 8, lm_maxiter: int = 100, lm_ftol: float = 1e-10,
+                 ms_maxiter: int = 20, ms_ftol: float = 1e-10, ms_dtol: float = 1e-8) -> None:
         for name, value in (("restarts", restarts), ("maxiter", maxiter),
-                            ("lm_restarts", lm_restarts), ("lm_maxiter", lm_maxiter)):
+                            ("lm_restarts", lm_restarts), ("lm_maxiter", lm_maxiter),
+                            ("ms_maxiter", ms_maxiter)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"planner.{name} must be an integer >= 1, got {value!r}")
-        if least_squares not in ("lm", "lbfgsb"):
-            raise ValueError(f"planner.least_squares must be lm or lbfgsb, got "
+        if least_squares not in SOLVERS:
+            raise ValueError(f"planner.least_squares must be one of {', '.join(SOLVERS)}, got "
                              f"{least_squares!r}")
         self.restarts, self.maxiter = int(restarts), int(maxiter)
         self.ftol, self.gtol, self.maxcor = float(ftol), float(gtol), int(maxcor)
         self.least_squares = least_squares
         self.lm_restarts, self.lm_maxiter = int(lm_restarts), int(lm_maxiter)
         self.lm_ftol = float(lm_ftol)
+        self.ms_maxiter, self.ms_ftol, self.ms_dtol = int(ms_maxiter), float(ms_ftol), \
+            float(ms_dtol)
 
     def minimize(self, objective: Objective, lower: Tensor, upper: Tensor,
                  generator: torch.Generator, initial: Tensor | None = None) -> PlanResult:
@@ -90,17 +99,28 @@ class LbfgsbPlanner(Planner):
         start = time.perf_counter()
         lower, upper = lower.to(DTYPE), upper.to(DTYPE)
         x0 = _starts(self.lm_restarts, lower, upper, generator, initial)
+        defect = None
         with torch.no_grad():
-            res = solve_bounded(problem.residuals, x0, lower, upper, maxiter=self.lm_maxiter,
-                                ftol=self.lm_ftol)
-        if not bool(torch.isfinite(res.cost).any()):
+            if self.least_squares == "ms" and problem.steering is not None:
+                res = solve_shooting(problem.steering, x0, lower, upper,
+                                     maxiter=self.ms_maxiter, ftol=self.ms_ftol,
+                                     dtol=self.ms_dtol)
+                # the executed actions are scored by their own single-shooting rollout
+                cost = problem.cost(res.x)
+                defect = res.defect
+            else:
+                res = solve_bounded(problem.residuals, x0, lower, upper,
+                                    maxiter=self.lm_maxiter, ftol=self.lm_ftol)
+                cost = res.cost
+        if not bool(torch.isfinite(cost).any()):
             raise PlanningError(f"none of the {self.lm_restarts} starts reached a finite "
                                 "sum of squares")
-        cost = torch.where(torch.isfinite(res.cost), res.cost, torch.inf)
+        cost = torch.where(torch.isfinite(cost), cost, torch.inf)
         best = int(torch.argmin(cost))
         return PlanResult(x=res.x[best].clone(), fval=float(cost[best]), fvals=cost,
                           iterations=res.iterations, converged=res.converged,
-                          runtime=time.perf_counter() - start)
+                          runtime=time.perf_counter() - start,
+                          defect=None if defect is None else float(defect[best]))
 
 
 def _starts(n: int, lower: Tensor, upper: Tensor, generator: torch.Generator,

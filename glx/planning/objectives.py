@@ -87,8 +87,16 @@ def reach_residuals(model: DynamicsModel, f0: Tensor, actions: Tensor, target: T
     Returns:
         ``(r, J)``: `b x m` and `b x m x (M d_u)` with ``m = M (d_f + d_u) + d_f``.
     """
-    b, horizon, d_u = actions.shape
     states, jac = model.mean_rollout_jacobian(f0, actions)  # b x (M+1) x d_f (x M d_u)
+    return reach_residuals_of(states, jac, actions, target, Q, R, Q_T)
+
+
+def reach_residuals_of(states: Tensor, jac: Tensor, actions: Tensor, target: Tensor,
+                       Q: Tensor, R: Tensor, Q_T: Tensor) -> tuple[Tensor, Tensor]:  # noqa: N803
+    """The residuals of eqs. 14 and 18 and their Jacobian in the actions from a
+    trajectory's states `b x (M+1) x d_f` and their Jacobian `b x (M+1) x d_f x (M d_u)`
+    (a mean rollout's, or a multiple-shooting linearisation's)."""
+    b, horizon, d_u = actions.shape
     err = states - (target[:, None] if target.ndim == 2 else target)
     q, r_w, q_t = Q.sqrt(), R.sqrt(), Q_T.sqrt()
     residuals = torch.cat([(err[:, :-1] * q).reshape(b, -1),
