@@ -15,6 +15,12 @@ progress: true       # tqdm bar over iterations
 torch_threads: 1     # intra-op threads; the GP matrices are small (docs/performance.md)
 objective: onestep_score  # what python -m glx returns (for sweepers): a final record's value
 
+# How a plan is executed (glx.execution): null = open loop, the paper's (the whole
+# rollout as planned); k = re-plan from the observed state every k steps, the model
+# conditioned on the iteration's new transitions (hyperparameters held)
+execution:
+  replan_every: null
+
 # Evaluation (paper §IV.B); each system file overrides the entries that differ.
 evaluation:
   n_onestep: 1250            # N1: uniform one-step samples of the box (eqs. 20, 21)

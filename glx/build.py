@@ -51,6 +51,24 @@ def model_kwargs(system: System) -> dict[str, Any]:
                                for n in system.invariant_features]}
 
 
+def _check_execution(cfg: DictConfig, model: DynamicsModel, method: Method) -> None:
+    """Closed-loop execution needs a method that re-plans and a model it can condition."""
+    every = cfg.execution.replan_every
+    if every is None:
+        return
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        raise UsageError(f"execution.replan_every must be null or an integer >= 1, got "
+                         f"{every!r}")
+    if every >= int(cfg.rollout_length):
+        return  # the whole rollout between re-plans: open loop
+    if not method.can_replan():
+        raise UsageError(f"execution.replan_every={every}: {type(method).__name__} cannot "
+                         "re-plan within an iteration (it has no replan); leave it null")
+    if type(model).condition is DynamicsModel.condition:
+        raise UsageError(f"execution.replan_every={every}: {type(model).__name__} cannot be "
+                         "conditioned on new transitions (it has no condition); leave it null")
+
+
 def build(cfg: DictConfig) -> Components:
     """Instantiate the run's components from ``cfg`` and check them before any work."""
     for key in ("n_iter", "rollout_length"):
@@ -63,6 +81,7 @@ def build(cfg: DictConfig) -> Components:
     system: System = _make(cfg, "system")
     model: DynamicsModel = _make(cfg, "model", **model_kwargs(system))
     method: Method = _make(cfg, "method")
+    _check_execution(cfg, model, method)
     try:
         evaluator = Evaluator(system, **cfg.evaluation)
     except ValueError as err:

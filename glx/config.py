@@ -34,6 +34,13 @@ class EvaluationConfig:
 
 
 @dataclass
+class ExecutionConfig:
+    """How a plan is executed (``glx.execution``)."""
+
+    replan_every: int | None = MISSING
+
+
+@dataclass
 class GlxConfig:
     """A run: the four component groups and the loop settings.
 
@@ -47,6 +54,7 @@ class GlxConfig:
     method: Any = MISSING
     planner: Any = MISSING
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    execution: ExecutionConfig = field(default_factory=ExecutionConfig)
     seed: int = MISSING
     n_iter: int = MISSING
     rollout_length: int = MISSING

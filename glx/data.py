@@ -92,7 +92,10 @@ class Paths:
     from x0, ``planned`` the method's own planned informative segment (iGlob's eq. 17
     rollout from x̄0, ...), each `n x (H+1) x d_box`; ``target`` the steered-to
     state, `n x d_box` (NaN: none); ``segment_start`` (-1: none) and ``iteration``,
-    `n`.
+    `n`. Per closed-loop re-plan (rows of their own): its ``replan_iteration``, the
+    ``replan_step`` it was made at, the observed state it started from
+    (``replan_start``, `d_box`) and the mean rollout of its actions from there under the
+    conditioned model (``replan_planned``).
     """
 
     iteration: list[int] = field(default_factory=list)
@@ -101,8 +104,14 @@ class Paths:
     predicted: list[Any] = field(default_factory=list)
     planned: list[Any] = field(default_factory=list)
     target: list[Any] = field(default_factory=list)
+    replan_iteration: list[int] = field(default_factory=list)
+    replan_step: list[int] = field(default_factory=list)
+    replan_start: list[Any] = field(default_factory=list)
+    replan_planned: list[Any] = field(default_factory=list)
 
     FIELDS = ("iteration", "segment_start", "executed", "predicted", "planned", "target")
+    #: the closed-loop re-plans' rows (saved only where there are any)
+    REPLAN_FIELDS = ("replan_iteration", "replan_step", "replan_start", "replan_planned")
 
     def add(self, iteration: int, *, executed: Tensor, predicted: Tensor,
             planned: Tensor | None = None, target: Tensor | None = None,
@@ -119,9 +128,19 @@ class Paths:
         self.planned.append((nan if planned is None else planned.detach()).numpy())
         self.target.append((nan[0] if target is None else target.detach()).numpy())
 
+    def add_replan(self, iteration: int, step: int, start: Tensor, planned: Tensor) -> None:
+        """One closed-loop re-plan's row (box coordinates)."""
+        self.replan_iteration.append(int(iteration))
+        self.replan_step.append(int(step))
+        self.replan_start.append(start.detach().numpy())
+        self.replan_planned.append(planned.detach().numpy())
+
     def keep_before(self, iteration: int) -> Paths:
         rows = [i for i, it in enumerate(self.iteration) if it < iteration]
-        return Paths(*([getattr(self, f)[i] for i in rows] for f in self.FIELDS))
+        replans = [i for i, it in enumerate(self.replan_iteration) if it < iteration]
+        kept = {f: [getattr(self, f)[i] for i in rows] for f in self.FIELDS}
+        kept.update({f: [getattr(self, f)[i] for i in replans] for f in self.REPLAN_FIELDS})
+        return Paths(**kept)
 
     def save(self, path: Path) -> None:
         def padded(rows: list[Any]) -> Any:
@@ -135,12 +154,18 @@ class Paths:
                   "segment_start": np.asarray(self.segment_start),
                   "executed": padded(self.executed), "predicted": padded(self.predicted),
                   "planned": padded(self.planned), "target": np.stack(self.target)}
+        if self.replan_iteration:
+            arrays.update(replan_iteration=np.asarray(self.replan_iteration),
+                          replan_step=np.asarray(self.replan_step),
+                          replan_start=np.stack(self.replan_start),
+                          replan_planned=padded(self.replan_planned))
         atomic_write(path, lambda fh: np.savez(fh, **arrays))
 
     @classmethod
     def load(cls, path: Path) -> Paths:
         with np.load(path) as npz:
-            return cls(*(list(npz[f]) for f in cls.FIELDS))
+            return cls(**{f: list(npz[f]) for f in (*cls.FIELDS, *cls.REPLAN_FIELDS)
+                          if f in npz.files})
 
 
 def finite_prefix(states: Tensor, actions: Tensor) -> tuple[Tensor, Tensor, dict[str, Any]]:

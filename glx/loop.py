@@ -10,9 +10,10 @@ import torch
 from omegaconf import DictConfig
 from tqdm import tqdm
 
-from glx.data import Paths, Transitions, finite_prefix
+from glx.data import Paths, Transitions
 from glx.evaluation import Evaluator, entropy_sum, fit_record, plan_diagnostics, predicted_path
-from glx.methods.base import Method, propose_or_fall_back
+from glx.execution import execute
+from glx.methods.base import Method
 from glx.models.base import DynamicsModel
 from glx.outputs import DATA, MODEL, PATHS, PHASES, Record, RunDir, save_checkpoint
 from glx.runlog import RunLogger, peak_rss_mb, phase_timer
@@ -54,16 +55,16 @@ class Loop(NamedTuple):
         return fit_record(self.model.fit(s.features(d.x), d.u, s.features(d.x_next)), s)
 
     def _explore(self, i: int, times: dict[str, float]) -> dict[str, Any]:
-        """Iteration ``i``'s plan and rollout: appended to the data and the trajectories."""
+        """Iteration ``i``'s plan and rollout (``glx.execution``): appended to the data and
+        the trajectories."""
         system, model = self.system, self.model
-        with phase_timer(times, "plan"):
-            proposal, plan = propose_or_fall_back(self.method, model, system, self.method_gen)
-        actions = system.clip(proposal.actions)
-        with phase_timer(times, "execute"):
-            states = system.rollout(actions)
-        predicted, plan["entropy_planned"] = predicted_path(model, system.features(system.x0),
-                                                            actions)
-        states, actions, execute = finite_prefix(states, actions)
+        run = execute(self.method, model, system, self.method_gen,
+                      self.cfg.execution.replan_every)
+        for phase, seconds in run.seconds.items():
+            times[phase] = times.get(phase, 0.0) + seconds
+        proposal, plan, states, actions = run.proposal, run.plan, run.states, run.actions
+        f0 = system.features(system.x0)
+        predicted, plan["entropy_planned"] = predicted_path(model, f0, actions)
         entropy = entropy_sum(model, system.features(states), actions)  # eq. 26
         plan.update(plan_diagnostics(system, model, predicted, states,
                                      proposal.segment_start, proposal.target))
@@ -73,10 +74,14 @@ class Loop(NamedTuple):
                 proposal.planned.detach()),
             target=None if proposal.target is None else system.to_box(proposal.target.detach()),
             segment_start=proposal.segment_start)
+        for step, state, _, path in run.replans:
+            self.trajectories.add_replan(i, step, system.to_box(state),
+                                         system.box_of_features(path))
         self.trajectories.save(self.out / PATHS)
         self.data.append(states, actions, i)
         self.data.save(self.out / DATA)  # collected data survive a failure below
-        return {"entropy_sum": entropy, "plan": plan, "execute": execute}
+        return {"entropy_sum": entropy, "plan": plan,
+                "execute": {"steps": len(actions), "stopped": run.stopped}}
 
     def iterate(self, start: int, fresh: bool) -> None:
         """Iterations ``start..n_iter``: propose, execute, append, refit, evaluate, save."""

@@ -14,7 +14,7 @@ from glx.errors import UsageError
 from glx.outputs import CHECKPOINT, CONFIG, RunDir
 
 #: the config keys a resumed run must share with the run it continues
-RUN_IDENTITY = ("system", "model", "method", "planner", "evaluation", "seed",
+RUN_IDENTITY = ("system", "model", "method", "planner", "evaluation", "execution", "seed",
                 "rollout_length")
 
 

@@ -13,20 +13,20 @@ GLX = ROOT / "glx"
 MAX_FILE, MAX_FUNCTION = 400, 60
 #: package -> the glx packages and modules it must never import (imports only go down)
 #: the loop's modules, which no component package may import
-LOOP = ("glx.run", "glx.loop", "glx.build", "glx.report")
+LOOP = ("glx.run", "glx.loop", "glx.execution", "glx.build", "glx.report")
+RUNS = ("glx.run", "glx.loop", "glx.execution")
 FORBIDDEN = {
     "glx.systems": ("glx.models", "glx.planning", "glx.methods", "glx.evaluation", *LOOP),
     "glx.models": ("glx.systems", "glx.planning", "glx.methods", "glx.evaluation", *LOOP),
-    "glx.planning": ("glx.systems", "glx.methods", "glx.evaluation", "glx.run", "glx.loop",
-                     "glx.report"),
-    "glx.evaluation": ("glx.planning", "glx.methods", "glx.run", "glx.loop", "glx.report"),
-    "glx.methods": ("glx.evaluation", "glx.run", "glx.loop", "glx.report"),
+    "glx.planning": ("glx.systems", "glx.methods", "glx.evaluation", *RUNS, "glx.report"),
+    "glx.evaluation": ("glx.planning", "glx.methods", *RUNS, "glx.report"),
+    "glx.methods": ("glx.evaluation", *RUNS, "glx.report"),
     # the report reads run dirs through glx.outputs and never rebuilds a run's parts
     "glx.report": ("glx.systems", "glx.models", "glx.planning", "glx.methods",
-                   "glx.evaluation", "glx.run", "glx.loop", "glx.build"),
+                   "glx.evaluation", *RUNS, "glx.build"),
     # the study reads run dirs through the report (its methods from the catalog)
-    "glx.study": ("glx.systems", "glx.models", "glx.planning", "glx.evaluation", "glx.run",
-                  "glx.loop", "glx.build"),
+    "glx.study": ("glx.systems", "glx.models", "glx.planning", "glx.evaluation", *RUNS,
+                  "glx.build"),
 }
 
 
@@ -118,11 +118,18 @@ def test_the_method_list_comes_from_conf():
 
 def test_the_paper_s_methods_are_marked_by_their_classes():
     """Tables and the study tell the paper's methods from new ones by ``Method.in_paper``."""
-    from glx.methods.catalog import method_class, method_names, new_methods, paper_methods
+    from glx.methods.catalog import (
+        field_methods,
+        method_class,
+        method_names,
+        new_methods,
+        paper_methods,
+    )
 
     assert paper_methods() == ["sepa", "info", "glob", "iglob"]  # the paper's order
+    assert field_methods() == ["greedy", "rhc", "opax", "imspe"]
     assert set(new_methods()) == {n for n in method_names()
-                                  if n not in paper_methods() and n != "random"}
+                                  if n not in (*paper_methods(), *field_methods(), "random")}
     assert method_class("random").family == "baseline" and not method_class("random").in_paper
 
 

@@ -111,7 +111,8 @@ class Method(ABC):
     search, then steer —, ``information`` — an informative trajectory from x0 — or
     ``global-local``), ``order`` (its place in tables: the baseline first, then
     the paper's methods in the paper's order, then those beyond the paper) and
-    ``in_paper`` (one of the paper's four methods; a new method is not).
+    ``in_paper`` (one of the paper's four methods; a new method is not) and
+    ``from_field`` (one of the field's standard methods, such as greedy or OPAX).
 
     **What it does.** ``propose`` gets the model fitted on all data so far and
     returns exactly ``rollout_length`` actions within the system's bounds, to be
@@ -124,6 +125,11 @@ class Method(ABC):
     family: ClassVar[str]
     order: ClassVar[int]
     in_paper: ClassVar[bool] = False
+    #: one of the field's standard methods (a baseline from the literature, not glx's own)
+    from_field: ClassVar[bool] = False
+    #: the method's own re-planning interval, where it has one (greedy: every step);
+    #: ``None`` follows ``execution.replan_every``
+    replan_every: ClassVar[int | None] = None
 
     def __init__(self, *, rollout_length: int) -> None:
         self._rollout_length = check_horizon("rollout_length", rollout_length)
@@ -141,6 +147,38 @@ class Method(ABC):
     def propose(self, model: DynamicsModel, system: System,
                 generator: torch.Generator) -> Proposal:
         """Plan one iteration's actions; ``generator`` drives any randomness."""
+
+    def replan(self, model: DynamicsModel, system: System, generator: torch.Generator,
+               situation: Replan) -> Proposal:
+        """Plan the rest of an iteration from an observed state (closed-loop execution):
+        exactly ``situation.steps_left`` actions, under ``model`` conditioned on what the
+        iteration has seen so far. Optional: a method without it runs open loop only
+        (``execution.replan_every`` is refused for it before any work)."""
+        raise NotImplementedError(f"{type(self).__name__} cannot re-plan within an "
+                                  "iteration")
+
+    @classmethod
+    def can_replan(cls) -> bool:
+        """Whether the method implements ``replan``."""
+        return cls.replan is not Method.replan
+
+
+@dataclass(frozen=True)
+class Replan:
+    """Where a closed-loop iteration re-plans (``Method.replan``).
+
+    Attributes:
+        state: the observed system state, `d_x`.
+        step: actions executed so far in this iteration.
+        steps_left: actions still to plan and execute (``rollout_length - step``).
+        opening: the iteration's first proposal (its target, its informative segment's
+            start, its actions), which a method may keep parts of.
+    """
+
+    state: Tensor
+    step: int
+    steps_left: int
+    opening: Proposal
 
 
 def propose_or_fall_back(method: Method, model: DynamicsModel, system: System,

@@ -31,9 +31,15 @@ def paper_methods() -> list[str]:
 
 
 def new_methods() -> list[str]:
-    """The planned methods beyond the paper, in ``method_names`` order."""
+    """glx's own planned methods beyond the paper, in ``method_names`` order."""
     return [n for n in method_names()
-            if not method_class(n).in_paper and method_class(n).family != "baseline"]
+            if not method_class(n).in_paper and not method_class(n).from_field
+            and method_class(n).family != "baseline"]
+
+
+def field_methods() -> list[str]:
+    """The field's standard methods (greedy, RHC, OPAX, IMSPE), in ``method_names`` order."""
+    return [n for n in method_names() if method_class(n).from_field]
 
 
 if __name__ == "__main__":  # python -m glx.methods.catalog: the list for shell scripts

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from glx.methods.base import Proposal
+from glx.methods.base import Proposal, Replan
 from glx.methods.planned import GlobalLocalMethod
 from glx.models.base import DynamicsModel
 from glx.systems.base import System
@@ -15,7 +15,10 @@ class IGlob(GlobalLocalMethod):
     steps (eq. 18).
 
     Executes ``M + T`` actions: ``u_0..u_{M-1}, ū_0..ū_{T-1}`` (Table 1:
-    ``M = rollout_length - T``).
+    ``M = rollout_length - T``). Re-planned from an observed state (closed loop): in the
+    steering phase it keeps ``x̄0`` and ``ū`` and steers again over the steering steps
+    left; in the local phase it plans the entropy sum anew from the observed state over
+    the steps left (eq. 16's form), since ``ū`` was planned from ``x̄0``, not from there.
     """
 
     label, family, order = "iglob", "global-local", 4
@@ -29,3 +32,18 @@ class IGlob(GlobalLocalMethod):
                         info={**traj.summary("trajectory"), **reach.summary("steer"),
                               "entropy_local": -traj.fval}, segment_start=self.M,
                         planned=self.rollout_of(model, system.features(x_bar), local))
+
+    def replan(self, model: DynamicsModel, system: System, generator: torch.Generator,
+               situation: Replan) -> Proposal:
+        f, step, opening = system.features(situation.state), situation.step, situation.opening
+        if step < self.M:  # still to steer: keep x̄0 and its local actions
+            local = opening.actions[self.M:]
+            steer, reach = self.steer(model, system, opening.target, self.M - step,
+                                      generator, f0=f)
+            return Proposal(actions=torch.cat([steer, local]), target=opening.target,
+                            info=reach.summary("steer"), segment_start=self.M - step,
+                            planned=opening.planned)
+        _, local, traj = self.informative_trajectory(model, system, situation.steps_left,
+                                                     generator, f0=f)
+        return Proposal(actions=local, target=opening.target, info=traj.summary("trajectory"),
+                        segment_start=0, planned=self.rollout_of(model, f, local))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from glx.methods.base import Proposal, derived_horizon
+from glx.methods.base import Proposal, Replan, derived_horizon
 from glx.methods.planned import PlannedMethod
 from glx.models.base import DynamicsModel
 from glx.planning.base import Planner
@@ -39,3 +39,12 @@ class Info(PlannedMethod):
                                                       score=self.score)
         return Proposal(actions=actions, info=res.summary("trajectory"), segment_start=0,
                         planned=self.rollout_of(model, f0, actions))
+
+    def replan(self, model: DynamicsModel, system: System, generator: torch.Generator,
+               situation: Replan) -> Proposal:
+        """Eq. 11 from the observed state over the steps left (a shrinking horizon)."""
+        f = system.features(situation.state)
+        _, actions, res = self.informative_trajectory(model, system, situation.steps_left,
+                                                      generator, f0=f, score=self.score)
+        return Proposal(actions=actions, info=res.summary("trajectory"), segment_start=0,
+                        planned=self.rollout_of(model, f, actions))

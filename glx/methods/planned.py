@@ -129,17 +129,19 @@ class PlannedMethod(Method):
         return x_bar, res.x[nb:].reshape(T, -1), res
 
     def steer(self, model: DynamicsModel, system: System, target: Tensor, M: int,
-              gen: torch.Generator) -> tuple[Tensor, PlanResult]:
+              gen: torch.Generator, f0: Tensor | None = None) -> tuple[Tensor, PlanResult]:
         """Actions ``u_0..u_{M-1}`` driving the GP mean from ``x0`` to ``target`` (eqs. 14, 18).
 
         Args:
             target: system-coordinate target state, `d_x`.
+            f0: the start GP state (default ``x0``'s; a closed-loop re-plan starts where
+                the system was observed).
 
         Returns:
             ``(actions M x d_u, result)``.
         """
         Q, R, Q_T = self.weights(system, model)
-        f0 = system.features(system.x0)
+        f0 = system.features(system.x0) if f0 is None else f0
         f_target = system.features(target).detach()
 
         def cost(z: Tensor) -> Tensor:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from glx.methods.base import Method, Proposal
+from glx.methods.base import Method, Proposal, Replan
 from glx.models.base import DynamicsModel
 from glx.systems.base import System
 
@@ -21,3 +21,7 @@ class Random(Method):
     def propose(self, model: DynamicsModel, system: System,
                 generator: torch.Generator) -> Proposal:
         return Proposal(actions=system.sample_actions(self.rollout_length, generator))
+
+    def replan(self, model: DynamicsModel, system: System, generator: torch.Generator,
+               situation: Replan) -> Proposal:
+        return Proposal(actions=system.sample_actions(situation.steps_left, generator))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from glx.methods.base import Proposal
+from glx.methods.base import Proposal, Replan
 from glx.methods.planned import GlobalLocalMethod
 from glx.models.base import DynamicsModel
 from glx.planning.base import Planner
@@ -48,3 +48,15 @@ class Reach(GlobalLocalMethod):
                                                       generator, f0=f0, score=self.score)
         return Proposal(actions=actions, info=res.summary("trajectory"), segment_start=self.M,
                         planned=self.rollout_of(model, f0, actions)[self.M:])
+
+    def replan(self, model: DynamicsModel, system: System, generator: torch.Generator,
+               situation: Replan) -> Proposal:
+        """The rest of the rollout from the observed state, its last ``T`` steps scored
+        (all of them once fewer are left)."""
+        f, left = system.features(situation.state), situation.steps_left
+        start = max(0, left - self.T)
+        _, actions, res = self.informative_trajectory(
+            model, system, left, generator, f0=f,
+            score=segment_objective(self.objective, start=start))
+        return Proposal(actions=actions, info=res.summary("trajectory"), segment_start=start,
+                        planned=self.rollout_of(model, f, actions)[start:])

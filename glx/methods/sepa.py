@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from glx.methods.base import Proposal, derived_horizon
+from glx.methods.base import Proposal, Replan, derived_horizon
 from glx.methods.planned import PlannedMethod, Weight
 from glx.models.base import DynamicsModel
 from glx.planning.base import Planner
@@ -14,7 +14,9 @@ from glx.systems.base import System
 class Sepa(PlannedMethod):
     """Find ``z* = (x*, u*)`` by eq. 10, steer to ``x*`` in ``M`` steps (eq. 14 form), apply ``u*``.
 
-    Executes ``M + 1`` actions (Table 1: ``M = rollout_length - 1``).
+    Executes ``M + 1`` actions (Table 1: ``M = rollout_length - 1``). Re-planned from an
+    observed state (closed loop), it keeps its target ``x*`` and ``u*`` and steers again
+    over the steps left (a shrinking horizon).
     """
 
     label, family, order = "sepa", "separate", 1
@@ -37,3 +39,14 @@ class Sepa(PlannedMethod):
                         info={**point.summary("point"), **reach.summary("steer"),
                               "entropy_target": -point.fval},
                         segment_start=self.M, planned=system.features(x_star)[None])
+
+    def replan(self, model: DynamicsModel, system: System, generator: torch.Generator,
+               situation: Replan) -> Proposal:
+        opening, left = situation.opening, situation.steps_left
+        u_star = opening.actions[-1:]
+        if left == 1:
+            return Proposal(actions=u_star, target=opening.target)
+        steer, reach = self.steer(model, system, opening.target, left - 1, generator,
+                                  f0=system.features(situation.state))
+        return Proposal(actions=torch.cat([steer, u_star]), target=opening.target,
+                        info=reach.summary("steer"), segment_start=left - 1)

@@ -173,6 +173,18 @@ class DynamicsModel(ABC):
         """The observation noise variance per output, `d_f` (what eq. 6 adds)."""
         raise NotImplementedError(f"{type(self).__name__} does not state its noise")
 
+    def prior_variance(self) -> Tensor:
+        """The latent prior variance per output, `d_f`: the predictive variance far from
+        every datum (the SE kernel's signal variance, in output units). Optional: the
+        variance-share objectives (greedy, rhc) need it."""
+        raise NotImplementedError(f"{type(self).__name__} does not state its prior variance")
+
+    def target_spread(self) -> Tensor:
+        """The standard deviation of each output over the training targets, `d_f` (in
+        output units): how much an output varies in what the model has seen. Optional:
+        imspe weighs outputs by it."""
+        raise NotImplementedError(f"{type(self).__name__} does not state its targets' spread")
+
     def mean_rollout_jacobian(self, f0: Tensor, actions: Tensor) -> tuple[Tensor, Tensor]:
         """The mean rollout (eq. 15) and its Jacobian in the actions, for least squares.
 
@@ -197,6 +209,23 @@ class DynamicsModel(ABC):
                     for v in flat]
         jac = torch.stack(rows, dim=1).reshape(b, horizon + 1, -1, horizon * d_u)
         return states.detach(), jac
+
+    def condition(self, f: Tensor, u: Tensor, f_next: Tensor) -> DynamicsModel:
+        """This model with more transitions seen, its fitted parameters held: the
+        posterior given them, no refit (closed-loop execution re-plans with it).
+
+        Optional: ``execution.replan_every`` needs it; a model without it raises here
+        (the run refuses the setting before any work).
+
+        Args:
+            f, u, f_next: the new transitions, `k x d_f`, `k x d_u`, `k x d_f`.
+
+        Returns:
+            A new model; this one is left as it is.
+        """
+        raise NotImplementedError(f"{type(self).__name__} cannot be conditioned on new "
+                                  "transitions without a refit (needed to re-plan within "
+                                  "an iteration: execution.replan_every)")
 
     def mean_jacobian(self, f: Tensor, u: Tensor) -> tuple[Tensor, Tensor, Tensor]:
         """The predictive mean at a batch of points and its Jacobians, for multiple

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from typing import Any
 
@@ -9,6 +10,7 @@ import torch
 from torch import Tensor
 
 from glx.models.base import DynamicsModel
+from glx.models.conditioning import extended
 from glx.models.fitting import FitOutcome, FitStatus, Hyper, fit_report, fit_with_fallback
 from glx.models.mll import FitResult, maximise_mll
 from glx.models.predictor import CovariancePoints, ExactPredictor
@@ -308,6 +310,20 @@ class ExactGPModel(DynamicsModel):
         with torch.no_grad():
             return self.predictor.mean_rollout_jacobian(f0, actions, self.targets.weights)
 
+    def condition(self, f: Tensor, u: Tensor, f_next: Tensor) -> ExactGPModel:
+        """``DynamicsModel.condition`` by a block update of the cached factors
+        (``glx.models.conditioning.extended``); the outputs' scaling of the last fit is held."""
+        self._require_fit("condition")
+        f, u, f_next = (t.to(DTYPE) for t in (f, u, f_next))
+        new = copy.copy(self)
+        old = self._data
+        new._data = tuple(torch.cat([a, b]) for a, b in zip(old, (f, u, f_next), strict=True))
+        new.predictor = self._extended_predictor(torch.cat([f, u], -1), new.gp_targets())
+        return new
+
+    def _extended_predictor(self, z_new: Tensor, y: Tensor) -> ExactPredictor:
+        return extended(self.predictor, z_new, y)
+
     def mean_jacobian(self, f: Tensor, u: Tensor) -> tuple[Tensor, Tensor, Tensor]:
         """``DynamicsModel.mean_jacobian`` in closed form, every point in one batched call
         (``ExactPredictor.mean_and_jacobian``)."""
@@ -332,6 +348,15 @@ class ExactGPModel(DynamicsModel):
     def noise_variance(self) -> Tensor:
         self._require_fit("noise_variance")
         return self.predictor.noise_var
+
+    def prior_variance(self) -> Tensor:
+        self._require_fit("prior_variance")
+        return self.predictor.outputscale * self.predictor.var_scale
+
+    def target_spread(self) -> Tensor:
+        self._require_fit("target_spread")
+        f, _, f_next = self._data
+        return self.targets.to_targets(f, f_next).std(0)
 
     def hyperparameters(self) -> dict[str, list]:
         """Fitted hyperparameters in the model's scaled units, per output."""

@@ -27,6 +27,7 @@ of ``K_XX``, under the previous fit's hyperparameters; Burt, Rasmussen & van der
 
 from __future__ import annotations
 
+import copy
 import math
 from typing import Any, NamedTuple
 
@@ -326,6 +327,22 @@ class SparseGPModel(ExactGPModel):
             bound=titsias_bound(z, y, inducing, torch.cat(
                 [self.lengthscale, self.outputscale[:, None], self.noise[:, None]],
                 -1).log()).detach())
+
+    def condition(self, f: Tensor, u: Tensor, f_next: Tensor) -> SparseGPModel:
+        """``DynamicsModel.condition``: the optimal variational posterior on all the data,
+        the hyperparameters and inducing inputs held (while every input is inducing, the
+        exact GP's block update)."""
+        self._require_fit("condition")
+        if self.n_train + len(f) <= self.n_inducing:
+            new = super().condition(f, u, f_next)
+            new.inducing = torch.arange(new.n_train).expand(len(self.outputscale), -1).clone()
+            return new
+        new = copy.copy(self)
+        new._data = tuple(torch.cat([a, b.to(a.dtype)]) for a, b in
+                          zip(self._data, (f, u, f_next), strict=True))
+        new._set_hyperparameters(SparseFit((self.lengthscale, self.outputscale, self.noise),
+                                           self.inducing))
+        return new
 
     def state(self) -> dict[str, Any]:
         out = super().state()

@@ -11,14 +11,14 @@ the data.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from functools import partial
-from typing import Any
 
 import torch
 from torch import Tensor
 
 from glx.models.base import DynamicsModel, gaussian_entropy
+from glx.planning.baselines import conditional_information, log_variance_share
+from glx.planning.covariances import ReferenceSet, half_logdet, segment_points
 
 
 def point_entropy(model: DynamicsModel, f: Tensor, u: Tensor) -> Tensor:
@@ -108,19 +108,6 @@ def reach_residuals_of(states: Tensor, jac: Tensor, actions: Tensor, target: Ten
     return residuals, jacobian
 
 
-def _half_logdet(a: Tensor) -> Tensor:
-    """``1/2 log det`` of positive-definite matrices `... x T x T` (NaN where not PD)."""
-    chol, info = torch.linalg.cholesky_ex(a)
-    half = chol.diagonal(dim1=-2, dim2=-1).log().sum(-1)
-    return torch.where(info == 0, half, torch.full_like(half, float("nan")))
-
-
-def _segment_points(model: DynamicsModel, f0: Tensor, actions: Tensor, start: int) -> Any:
-    """The covariance points of a mean rollout's inputs ``(x_t, u_t)``, ``t >= start``."""
-    states, _ = model.mean_rollout(f0, actions, variance=False)
-    return model.covariance_points(states[:, start:-1], actions[:, start:])
-
-
 def trajectory_information(model: DynamicsModel, f0: Tensor, actions: Tensor,
                            start: int = 0) -> Tensor:
     """The information a trajectory's observations give about the GP (a log-determinant).
@@ -139,39 +126,10 @@ def trajectory_information(model: DynamicsModel, f0: Tensor, actions: Tensor,
     Returns:
         `b` (NaN where a matrix was not positive definite).
     """
-    pts = _segment_points(model, f0, actions, start)
+    pts = segment_points(model, f0, actions, start)
     cov = model.covariance(pts, pts)  # b x m x T' x T'
     eye = torch.eye(cov.shape[-1], dtype=cov.dtype)
-    return _half_logdet(eye + cov / model.noise_variance()[:, None, None]).sum(-1)
-
-
-@dataclass(frozen=True)
-class ReferenceSet:
-    """Fixed inputs ``Z_R`` and the factors of their posterior covariance under one fit.
-
-    Attributes:
-        points: ``model.covariance_points`` of ``Z_R``.
-        chol: Cholesky factors of ``Sigma_j(R, R)`` (with a relative jitter of
-            ``JITTER`` on its diagonal), `m x R x R`.
-    """
-
-    points: Any
-    chol: Tensor
-
-    JITTER = 1e-8
-
-    @classmethod
-    def build(cls, model: DynamicsModel, f: Tensor, u: Tensor) -> ReferenceSet:
-        """The reference set ``Z_R = (f, u)`` (`R x d_f`, `R x d_u`) under ``model``'s fit."""
-        with torch.no_grad():
-            points = model.covariance_points(f, u)
-            cov = model.covariance(points, points)
-            scale = cov.diagonal(dim1=-2, dim2=-1).mean(-1).clamp_min(1e-300)
-            eye = torch.eye(cov.shape[-1], dtype=cov.dtype)
-            chol, info = torch.linalg.cholesky_ex(cov + cls.JITTER * scale[:, None, None] * eye)
-            if bool(info.any()):
-                chol = torch.linalg.cholesky(cov + 1e-6 * scale[:, None, None] * eye)
-        return cls(points, chol)
+    return half_logdet(eye + cov / model.noise_variance()[:, None, None]).sum(-1)
 
 
 def mutual_information(model: DynamicsModel, f0: Tensor, actions: Tensor,
@@ -192,13 +150,13 @@ def mutual_information(model: DynamicsModel, f0: Tensor, actions: Tensor,
     Returns:
         `b` (NaN where a matrix was not positive definite).
     """
-    pts = _segment_points(model, f0, actions, start)
+    pts = segment_points(model, f0, actions, start)
     cov = model.covariance(pts, pts)  # b x m x T x T
     cross = model.covariance(pts, reference.points)  # b x m x T x R
     w = torch.linalg.solve_triangular(reference.chol, cross.transpose(-1, -2), upper=False)
     noise = model.noise_variance()[:, None, None] * torch.eye(cov.shape[-1], dtype=cov.dtype)
     conditioned = cov - w.transpose(-1, -2) @ w
-    return (_half_logdet(cov + noise) - _half_logdet(conditioned + noise)).sum(-1)
+    return (half_logdet(cov + noise) - half_logdet(conditioned + noise)).sum(-1)
 
 
 #: ``(model, start GP states b x d_f, actions b x T x d_u) -> b``: a trajectory's value
@@ -208,6 +166,9 @@ TrajectoryObjective = Callable[[DynamicsModel, Tensor, Tensor], Tensor]
 TRAJECTORY_OBJECTIVES = {
     "entropy_sum": trajectory_entropy,  # the paper's: eq. 8 summed over the steps
     "logdet": trajectory_information,   # the segment's joint information (a log-det)
+    "variance_sum": log_variance_share,  # uncertainty sampling (RHC's rhc_us), through its log
+    # the segment's joint information given the observations before it (reach)
+    "logdet_given_prefix": conditional_information,
 }
 
 

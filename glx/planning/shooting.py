@@ -114,6 +114,21 @@ class _Lifted:
         return self.states + sens[..., n], sens[..., :n]
 
 
+def _trial(problem: Steering, now: _Lifted, lam: Tensor, lower: Tensor, upper: Tensor,
+           flat_below: Tensor) -> tuple[_Lifted, Tensor]:
+    """The damped, projected Gauss-Newton trial of each start (linearised at its lifted
+    trajectory) and whether its projected gradient is below ``flat_below``."""
+    lin_states, sens = now.condensed()
+    actions = now.u.reshape(len(now.u), problem.horizon, -1)
+    r, jac = reach_residuals_of(lin_states, sens, actions, problem.target, problem.q,
+                                problem.r, problem.q_t)
+    g = torch.einsum("bmn,bm->bn", jac, r)
+    projected = now.u - torch.maximum(torch.minimum(now.u - g, upper), lower)
+    trial_u, _ = _step(r, jac, now.u, lower, upper, lam)
+    trial_states = lin_states + (sens @ (trial_u - now.u)[:, None, :, None])[..., 0]
+    return _Lifted.at(problem, trial_u, trial_states), projected.abs().amax(-1) <= flat_below
+
+
 def solve_shooting(problem: Steering, u0: Tensor, lower: Tensor, upper: Tensor, *,
                    maxiter: int = 50, ftol: float = 1e-10, dtol: float = 1e-8,
                    gtol: float = 1e-10, rho: float = 1.0, lam0: float = 1e-3
@@ -147,18 +162,10 @@ def solve_shooting(problem: Steering, u0: Tensor, lower: Tensor, upper: Tensor, 
         if not len(idx):
             break
         now = cur.rows(idx)
-        lin_states, sens = now.condensed()
-        r, jac = reach_residuals_of(lin_states, sens, now.u.reshape(len(idx), problem.horizon,
-                                                                     -1),
-                                    problem.target, problem.q, problem.r, problem.q_t)
         cost, defects = now.cost(problem), now.defect_norm(problem)
         merit = cost + rho_t[idx] * defects
-        g = torch.einsum("bmn,bm->bn", jac, r)
-        projected = now.u - torch.maximum(torch.minimum(now.u - g, upper), lower)
-        flat = (projected.abs().amax(-1) <= gtol * (1 + merit)) & (defects <= dtol)
-        trial_u, _ = _step(r, jac, now.u, lower, upper, lam[idx])
-        trial = _Lifted.at(problem, trial_u,
-                           lin_states + (sens @ (trial_u - now.u)[:, None, :, None])[..., 0])
+        trial, flat = _trial(problem, now, lam[idx], lower, upper, gtol * (1 + merit))
+        flat = flat & (defects <= dtol)
         new_cost, new_defects = trial.cost(problem), trial.defect_norm(problem)
         predicted = merit - new_cost
         # where closing the defects raises the cost, weigh them more from now on

@@ -24,7 +24,8 @@ template: |-
   $APP_CONFIG_GROUPS
 
   == Most used overrides ==
-    method=sepa|info|glob|iglob|reach|mi|random  exploration method (default iglob)
+    method=sepa|info|glob|iglob|reach|mi|random|greedy|rhc|opax|imspe  exploration method (default iglob)
+    execution.replan_every=10              re-plan from the observed state every 10 steps (closed loop)
     system=cartpole|reacher2|reacher3|mjcf|dmc|double_integrator  true system (default cartpole)
     system.xml_path=/path/to/model.xml     with system=mjcf: your MuJoCo model
     system.task=cartpole/swingup           with system=dmc: a dm_control suite task (list: all)

@@ -1,0 +1,5 @@
+# Greedy (the field's): one step at a time, the action whose next prediction is most
+# uncertain (variance share); re-plans every step (glx.methods.Greedy).
+_target_: glx.methods.Greedy
+planner: ${planner}   # the planner= group
+rollout_length: ${rollout_length}   # actions per iteration, the system's (Table 1)

@@ -1,0 +1,142 @@
+"""The field's objectives (glx.planning.baselines) against independent computations, and
+greedy's choice against a brute-force search."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from test_information import _gpytorch_covariance
+from torch.distributions import MultivariateNormal
+
+from glx.build import model_kwargs
+from glx.models import ExactGPModel
+from glx.planning.baselines import (
+    conditional_information,
+    optimistic_information,
+    variance_reduction,
+    variance_share,
+)
+from glx.planning.covariances import ReferenceSet
+from glx.systems import CartPole
+
+D = torch.float64
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    system = CartPole()
+    gen = torch.Generator().manual_seed(0)
+    actions = system.sample_actions(60, gen)
+    f = system.features(system.rollout(actions))
+    model = ExactGPModel(**model_kwargs(system), noise_bounds=(1e-4, 0.1))
+    model.fit(f[:-1], actions, f[1:])
+    return system, model, gen
+
+
+def _hand_rollout(model, f, actions, eta=None, beta=0.0):
+    """A rollout step by step through ``predict``: states and latent variances."""
+    noise = model.noise_variance()
+    states, latents = [f], []
+    for t in range(actions.shape[1]):
+        mean, var = model.predict(f, actions[:, t])
+        latent = var - noise
+        f = mean if eta is None else mean + beta * latent.clamp_min(0).sqrt() * eta[:, t]
+        states.append(f)
+        latents.append(latent)
+    return torch.stack(states, 1), torch.stack(latents, 1)
+
+
+def test_variance_share_is_the_summed_latent_variance_over_the_prior(fitted):
+    system, model, gen = fitted
+    f0 = system.features(system.sample_states(2, gen))
+    actions = system.sample_actions(14, gen).reshape(2, 7, -1)
+    _, latent = _hand_rollout(model, f0, actions)
+    prior = model.outputscale * model.y_scale**2  # sf2 in output units
+    expected = (latent[:, 2:] / prior).sum((-1, -2))
+    torch.testing.assert_close(variance_share(model, f0, actions, start=2), expected,
+                               rtol=1e-9, atol=0)
+    assert bool((latent / prior <= 1 + 1e-9).all())  # a share: never above the prior
+
+
+def test_opax_objective_along_a_hand_written_hallucinated_rollout(fitted):
+    system, model, gen = fitted
+    f0 = system.features(system.sample_states(2, gen))
+    actions = system.sample_actions(12, gen).reshape(2, 6, -1)
+    eta = 2 * torch.rand(2, 6, 5, generator=gen, dtype=D) - 1
+    _, latent = _hand_rollout(model, f0, actions, eta, beta=1.5)
+    expected = torch.log(1 + latent / model.noise_variance()).sum((-1, -2))
+    torch.testing.assert_close(optimistic_information(model, f0, actions, eta, 1.5), expected,
+                               rtol=1e-9, atol=0)
+    # beta = 0 is the mean rollout: the information along it, eta playing no part
+    flat = optimistic_information(model, f0, actions, eta, 0.0)
+    torch.testing.assert_close(flat, optimistic_information(model, f0, actions, -eta, 0.0))
+
+
+def test_imspe_is_the_integrated_variance_before_minus_after_the_observations(fitted):
+    """From GPyTorch's joint covariance of (tau, R): tr Sigma_RR - tr Sigma_RR|y_tau, per
+    output, weighted."""
+    system, model, gen = fitted
+    fr, ur = system.features(system.sample_states(15, gen)), system.sample_actions(15, gen)
+    reference = ReferenceSet.build(model, fr, ur)
+    f0 = system.features(system.x0).expand(2, -1)
+    actions = system.sample_actions(10, gen).reshape(2, 5, -1)
+    weights = torch.tensor([1.0, 2.0, 0.5, 3.0, 1.5], dtype=D)
+    value = variance_reduction(model, f0, actions, reference, weights)
+    states, _ = model.mean_rollout(f0, actions, variance=False)
+    noise = model.noise_variance()
+    for b in range(2):
+        joint = _gpytorch_covariance(model, torch.cat([states[b, :-1], fr]),
+                                     torch.cat([actions[b], ur]))
+        expected = 0.0
+        for j in range(5):
+            t_t, t_r, r_r = joint[j, :5, :5], joint[j, :5, 5:], joint[j, 5:, 5:]
+            post = r_r - t_r.T @ torch.linalg.solve(t_t + noise[j] * torch.eye(5, dtype=D),
+                                                    t_r)
+            expected += float(weights[j] * (r_r.trace() - post.trace()))
+        assert float(value[b]) == pytest.approx(expected, rel=1e-6)
+
+
+def test_reach_given_its_prefix_is_the_conditional_mutual_information(fitted):
+    """I(y_seg; f | D, y_prefix) = H(y_seg | y_prefix) - H(noise), from GPyTorch's joint
+    covariance of the rollout's inputs."""
+    system, model, gen = fitted
+    f0 = system.features(system.x0).expand(2, -1)
+    actions = system.sample_actions(14, gen).reshape(2, 7, -1)
+    start = 4
+    value = conditional_information(model, f0, actions, start)
+    states, _ = model.mean_rollout(f0, actions, variance=False)
+    noise = model.noise_variance()
+    for b in range(2):
+        cov = _gpytorch_covariance(model, states[b, :-1], actions[b])
+        expected = 0.0
+        for j in range(5):
+            y = cov[j] + noise[j] * torch.eye(7, dtype=D)
+            p, s = slice(0, start), slice(start, 7)
+            cond = y[s, s] - y[s, p] @ torch.linalg.solve(y[p, p], y[p, s])
+            h = MultivariateNormal(torch.zeros(3, dtype=D), cond).entropy()
+            h_noise = 0.5 * 3 * math.log(2 * math.pi * math.e * float(noise[j]))
+            expected += float(h) - h_noise
+        assert float(value[b]) == pytest.approx(expected, rel=1e-6)
+    # with no prefix it is the joint information of the whole rollout
+    from glx.planning.objectives import trajectory_information
+    torch.testing.assert_close(conditional_information(model, f0, actions, 0),
+                               trajectory_information(model, f0, actions), rtol=1e-10, atol=0)
+
+
+def test_greedy_takes_the_action_of_largest_next_variance(fitted):
+    """Its one-step problem against a dense grid of the cart-pole's one action."""
+    from glx.methods import Greedy
+    from glx.planning import LbfgsbPlanner
+
+    system, model, gen = fitted
+    method = Greedy(rollout_length=5, planner=LbfgsbPlanner(restarts=8))
+    proposal = method.propose(model, system, torch.Generator().manual_seed(0))
+    assert proposal.actions.shape == (5, 1) and bool((proposal.actions == proposal.actions[0])
+                                                     .all())
+    grid = torch.linspace(float(system.u_min), float(system.u_max), 2001, dtype=D)[:, None]
+    f0 = system.features(system.x0).expand(len(grid), -1)
+    values = variance_share(model, f0, grid[:, None, :])
+    chosen = variance_share(model, f0[:1], proposal.actions[None, :1])
+    assert float(chosen) >= float(values.max()) - 1e-6
