@@ -70,7 +70,8 @@ def execute(method: Method, model: DynamicsModel, system: System, generator: tor
             replan_every: int | None = None) -> Executed:
     """Plan from x0, then execute, re-planning every ``replan_interval`` steps."""
     t = time.perf_counter()
-    proposal, plan = propose_or_fall_back(method, model, system, generator)
+    proposal, plan = propose_or_fall_back(method, method.planning_model(model), system,
+                                          generator)
     seconds = {"plan": time.perf_counter() - t, "execute": 0.0}
     every, length = replan_interval(method, replan_every), method.rollout_length
     state, current, model_now = system.x0, proposal.actions, model
@@ -97,8 +98,9 @@ def execute(method: Method, model: DynamicsModel, system: System, generator: tor
         t = time.perf_counter()
         model_now = model_now.condition(system.features(states[:-1]), chunk,
                                         system.features(states[1:]))
-        replanned, info = _replan(method, model_now, system, generator,
-                                  Replan(state, step, length - step, proposal), current)
+        replanned, info = _replan(method, method.planning_model(model_now), system,
+                                  generator, Replan(state, step, length - step, proposal),
+                                  current)
         seconds["plan"] += time.perf_counter() - t
         with torch.no_grad():
             path = model_now.mean_rollout(system.features(state)[None],

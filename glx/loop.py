@@ -93,7 +93,9 @@ class Loop(NamedTuple):
                 extra["fit_init"] = self._fit()
         if fresh and cfg.eval_initial:
             self.logger.log(Record(iteration=0, n_samples=len(data),
-                                   **self.evaluator(model, data.visited()), **extra,
+                                   **self.evaluator(model, data.visited(),
+                                                    (self.system.features(data.x), data.u)),
+                                   **extra,
                                    time=dict(times), wall_s=self.clock(),
                                    peak_rss_mb=peak_rss_mb()))
             times, extra = {}, {}  # reported by iteration 0
@@ -105,7 +107,8 @@ class Loop(NamedTuple):
             with phase_timer(times, "fit"):
                 fit = self._fit()
             with phase_timer(times, "evaluate"):
-                metrics = self.evaluator(model, data.visited())
+                metrics = self.evaluator(model, data.visited(),
+                                         (self.system.features(data.x), data.u))
             self.logger.log(Record(iteration=i, n_samples=len(data), **metrics, **explored,
                                    fit=fit, **extra,
                                    time={k: times.get(k, 0.0) for k in PHASES},

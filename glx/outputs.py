@@ -79,6 +79,10 @@ class Record:
         onestep_score, longterm_score: the mean over dimensions of the RMSE divided by
             the standard deviation of the evaluation's true values (``Evaluator.score``;
             lower is better; ``python -m glx`` returns the final one for sweepers).
+        onestep_nlpd: the one-step negative log predictive density per dimension
+            (``metrics.nlpd``: accuracy and calibration together).
+        calibration: the one-step standardised errors binned by distance from the
+            training inputs (``metrics.calibration``: ``edges``, ``n``, ``rms_z``).
         entropy_sum: eq. 26 along the rollout just explored, under the model that
             planned it.
         plan: the method's planning record (``Method`` and ``Proposal.info``).
@@ -98,6 +102,8 @@ class Record:
     exploration_ratio: float
     onestep_score: float | None = None
     longterm_score: float | None = None
+    onestep_nlpd: dict[str, float] | None = None
+    calibration: dict[str, list] | None = None
     entropy_sum: float | None = None
     plan: dict[str, Any] | None = None
     execute: dict[str, Any] | None = None

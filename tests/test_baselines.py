@@ -8,6 +8,7 @@ import math
 import pytest
 import torch
 from test_information import _gpytorch_covariance
+from tolerances import ulps
 from torch.distributions import MultivariateNormal
 
 from glx.build import model_kwargs
@@ -140,3 +141,23 @@ def test_greedy_takes_the_action_of_largest_next_variance(fitted):
     values = variance_share(model, f0, grid[:, None, :])
     chosen = variance_share(model, f0[:1], proposal.actions[None, :1])
     assert float(chosen) >= float(values.max()) - 1e-6
+
+
+def test_a_planning_noise_floor_raises_the_noise_and_keeps_the_rest(fitted):
+    from glx.models.views import NoiseFloor
+    system, model, gen = fitted
+    f, u = system.features(system.sample_states(6, gen)), system.sample_actions(6, gen)
+    floor = (1e-2 * model.target_spread()) ** 2
+    view = NoiseFloor.of(model, 1e-2)
+    mean, var = model.predict(f, u)
+    vmean, vvar = view.predict(f, u)
+    assert torch.equal(vmean, mean)
+    torch.testing.assert_close(view.noise_variance(), torch.maximum(model.noise_variance(),
+                                                                     floor))
+    extra = torch.maximum(model.noise_variance(), floor) - model.noise_variance()
+    # var + extra - var: one rounding of values up to the variances' size
+    torch.testing.assert_close(vvar - var, extra.expand_as(var), rtol=0,
+                               atol=ulps(float(vvar.max()), 4))
+    assert NoiseFloor.of(model, 0.0) is model and view.n_train == model.n_train
+    pts = view.covariance_points(f, u)  # delegated: the latent covariance is the model's
+    assert torch.equal(view.covariance(pts, pts), model.covariance(pts, pts))

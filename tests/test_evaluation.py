@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 import torch
 from scipy.stats import multivariate_normal
 from tolerances import ulps
@@ -132,3 +133,33 @@ def test_states_the_true_system_diverges_from_are_left_out(caplog):
     torch.testing.assert_close(ev.onestep_true, full.onestep_true[kept])
     assert torch.isfinite(ev.onestep_true).all() and torch.isfinite(ev.longterm_true).all()
     assert "left out" in caplog.text
+
+
+def test_nlpd_is_scipys_gaussian_log_density():
+    from scipy.stats import norm
+
+    from glx.evaluation.metrics import nlpd
+    gen = torch.Generator().manual_seed(0)
+    mean, true = torch.randn(50, 3, generator=gen, dtype=D), torch.randn(50, 3, generator=gen,
+                                                                        dtype=D)
+    var = torch.rand(50, 3, generator=gen, dtype=D) + 0.1
+    ref = -norm.logpdf(true.numpy(), mean.numpy(), var.sqrt().numpy()).mean(0)
+    # the same formula in numpy and torch: a few roundings of values up to ~10
+    np.testing.assert_allclose(nlpd(mean, var, true).numpy(), ref, rtol=0, atol=ulps(10, 16))
+
+
+def test_calibration_bins_by_distance_by_hand():
+    from glx.evaluation.metrics import calibration
+    z = torch.tensor([[1.0, -1.0], [3.0, 0.0], [0.0, 4.0], [2.0, 2.0]], dtype=D)
+    dist = torch.tensor([0.05, 0.15, 0.9, 2.0], dtype=D)
+    out = calibration(z, dist, (0.0, 0.1, 1.0))
+    assert out["n"] == [1, 2, 1]
+    assert out["rms_z"] == pytest.approx([1.0, math.sqrt((9 + 0 + 0 + 16) / 4), 2.0])
+    assert calibration(z, dist, (0.0, 5.0))["rms_z"][1] is None  # an empty bin
+
+
+def test_records_hold_the_nlpd_and_the_calibration(small_cfg, tmp_path):
+    from glx.run import run
+    (record,) = run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path)
+    assert set(record.onestep_nlpd) == set(record.onestep_rmse)
+    assert sum(record.calibration["n"]) == 64  # every one-step sample in some bin

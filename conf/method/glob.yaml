@@ -10,3 +10,4 @@ T: null
 Q: 1.0
 R: 0.01
 Q_T: 10.0
+noise_floor: 0.0      # planning noise floor eps: (eps x the output's training spread)^2 (0: the fit's)

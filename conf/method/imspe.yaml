@@ -8,3 +8,4 @@ T: null               # the horizon: T = rollout_length
 n_reference: 256      # R: reference points, uniform in the box x action bounds
 reference_seed: ${seed}   # drawn per run seed (never the evaluation's seed)
 redraw: false         # true: a new reference set at every iteration
+noise_floor: 0.0      # planning noise floor eps: (eps x the output's training spread)^2 (0: the fit's)

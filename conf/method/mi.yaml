@@ -9,3 +9,4 @@ M: null
 T: null
 n_reference: 256      # R: reference points, uniform in the box x action bounds
 reference_seed: 4242  # their seed (never the evaluation's)
+noise_floor: 0.0      # planning noise floor eps: (eps x the output's training spread)^2 (0: the fit's)

@@ -8,3 +8,4 @@ rollout_length: ${rollout_length}   # actions per iteration, the system's (Table
 M: null
 T: null
 objective: logdet   # logdet (the segment's joint information; benchmarks/results/method_design.md) | entropy_sum (eqs. 16-17 on the segment)
+noise_floor: 0.0      # planning noise floor eps: (eps x the output's training spread)^2 (0: the fit's)

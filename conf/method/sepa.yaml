@@ -6,3 +6,4 @@ M: null   # steering steps: M = rollout_length - 1 (Table 1: 40 on the cart-pole
 Q: 1.0
 R: 0.01
 Q_T: 10.0
+noise_floor: 0.0      # planning noise floor eps: (eps x the output's training spread)^2 (0: the fit's)

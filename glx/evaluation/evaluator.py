@@ -7,7 +7,7 @@ import logging
 import torch
 from torch import Tensor
 
-from glx.evaluation.metrics import exploration_ratio, mape, rmse
+from glx.evaluation.metrics import calibration, exploration_ratio, mape, nlpd, rmse
 from glx.models.base import DynamicsModel
 from glx.systems.base import System
 
@@ -91,6 +91,30 @@ class Evaluator:
         return (self._named(rmse(mean, self.onestep_true)),
                 self._named(mape(mean, self.onestep_true, self.mape_eps)))
 
+    #: the calibration bins' lower edges: distance to the nearest training input in the
+    #: GP input scaled to [-1, 1] per coordinate (state box and action bounds)
+    CALIBRATION_EDGES = (0.0, 0.1, 0.2, 0.4, 0.8, 1.6)
+
+    @torch.no_grad()
+    def onestep_calibration(self, model: DynamicsModel, train_f: Tensor, train_u: Tensor
+                            ) -> dict[str, dict]:
+        """The one-step NLPD per dimension (``metrics.nlpd``) and the standardised errors
+        binned by distance from the training inputs (``metrics.calibration``)."""
+        mean, var = model.predict(self.onestep_f, self.onestep_u)
+        z = (self.onestep_true - mean) / var.clamp_min(1e-300).sqrt()
+        lo, hi = self.system.feature_bounds()
+        lo = torch.cat([lo, self.system.u_min])
+        half = (torch.cat([hi, self.system.u_max]) - lo) / 2
+
+        def scaled(f: Tensor, u: Tensor) -> Tensor:
+            return (torch.cat([f, u], -1) - lo) / half
+
+        train = scaled(train_f, train_u)
+        points = scaled(self.onestep_f, self.onestep_u)
+        dist = torch.cat([torch.cdist(c, train).amin(-1) for c in points.split(1024)])
+        return {"onestep_nlpd": self._named(nlpd(mean, var, self.onestep_true)),
+                "calibration": calibration(z, dist, self.CALIBRATION_EDGES)}
+
     @torch.no_grad()
     def longterm(self, model: DynamicsModel) -> tuple[dict, dict]:
         """K-step mean rollouts (eq. 22); their RMSE (eq. 23) and MAPE (eq. 24)."""
@@ -120,12 +144,18 @@ class Evaluator:
         return {"onestep": self.onestep_true.std(0).clamp_min(1e-12),
                 "longterm": self.longterm_true.std(0).clamp_min(1e-12)}
 
-    def __call__(self, model: DynamicsModel, visited: Tensor) -> dict:
-        """All accuracy metrics, their two scores and the exploration ratio (JSON-ready)."""
+    def __call__(self, model: DynamicsModel, visited: Tensor,
+                 train: tuple[Tensor, Tensor] | None = None) -> dict:
+        """All accuracy metrics, their two scores and the exploration ratio (JSON-ready);
+        given the training inputs ``train`` (GP states, actions), also the one-step NLPD
+        and the calibration (``onestep_calibration``)."""
         one_rmse, one_mape = self.onestep(model)
         long_rmse, long_mape = self.longterm(model)
-        return {"onestep_rmse": one_rmse, "onestep_mape": one_mape,
-                "longterm_rmse": long_rmse, "longterm_mape": long_mape,
-                "exploration_ratio": self.exploration(visited),
-                "onestep_score": self.score(one_rmse, "onestep"),
-                "longterm_score": self.score(long_rmse, "longterm")}
+        out = {"onestep_rmse": one_rmse, "onestep_mape": one_mape,
+               "longterm_rmse": long_rmse, "longterm_mape": long_mape,
+               "exploration_ratio": self.exploration(visited),
+               "onestep_score": self.score(one_rmse, "onestep"),
+               "longterm_score": self.score(long_rmse, "longterm")}
+        if train is not None:
+            out.update(self.onestep_calibration(model, *train))
+        return out

@@ -58,3 +58,41 @@ def exploration_ratio(q: Tensor, low: Tensor, high: Tensor, bins: Sequence[int])
     idx = torch.minimum(idx, bins_t - 1)  # the upper edge belongs to the last cell
     n_visited = torch.unique(idx, dim=0).shape[0] if len(idx) else 0
     return n_visited / math.prod(int(b) for b in bins)
+
+
+def nlpd(mean: Tensor, var: Tensor, true: Tensor) -> Tensor:
+    """Negative log predictive density per dimension, the mean over points of
+    ``1/2 log(2 pi var) + (true - mean)^2 / (2 var)``: low where the model is accurate
+    *and* its variance says how accurate (calibrated), unlike the RMSE.
+
+    Args:
+        mean, var: the predictive mean and variance (of an observation), `N x d`.
+        true: `N x d`.
+
+    Returns:
+        `d`.
+    """
+    var = var.clamp_min(1e-300)
+    return (0.5 * torch.log(2 * math.pi * var) + 0.5 * (true - mean) ** 2 / var).mean(0)
+
+
+def calibration(z: Tensor, distance: Tensor, edges: Sequence[float]) -> dict[str, list]:
+    """Standardised errors binned by distance from the data: where a model is
+    over-confident (``rms_z`` above 1) and where under-confident (below 1).
+
+    Args:
+        z: standardised errors ``(true - mean) / sd``, `N x d` (pooled over dimensions).
+        distance: each point's distance to the nearest training input, `N`.
+        edges: the bins' lower edges, ascending (the last bin is open).
+
+    Returns:
+        ``{"edges": edges, "n": points per bin, "rms_z": RMS of z per bin (None: empty)}``.
+    """
+    lower = torch.as_tensor(list(edges), dtype=distance.dtype)
+    which = torch.bucketize(distance, lower, right=True) - 1
+    n, rms = [], []
+    for b in range(len(lower)):
+        zb = z[which == b]
+        n.append(int(len(zb)))
+        rms.append(float(zb.pow(2).mean().sqrt()) if len(zb) else None)
+    return {"edges": [float(e) for e in lower], "n": n, "rms_z": rms}

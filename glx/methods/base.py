@@ -143,6 +143,11 @@ class Method(ABC):
         """Settings the method derived itself (its horizons), by config key."""
         return {}
 
+    def planning_model(self, model: DynamicsModel) -> Any:
+        """The model as this method plans with it (default: the model itself; a planned
+        method may raise its noise to a planning floor, ``PlannedMethod``)."""
+        return model
+
     @abstractmethod
     def propose(self, model: DynamicsModel, system: System,
                 generator: torch.Generator) -> Proposal:

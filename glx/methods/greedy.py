@@ -34,8 +34,10 @@ class Greedy(PlannedMethod):
     from_field = True
     replan_every = 1
 
-    def __init__(self, *, rollout_length: int, planner: Planner) -> None:
-        super().__init__(rollout_length=rollout_length, planner=planner)
+    def __init__(self, *, rollout_length: int, planner: Planner,
+                 noise_floor: float = 0.0) -> None:
+        super().__init__(rollout_length=rollout_length, planner=planner,
+                         noise_floor=noise_floor)
 
     def _next(self, model: DynamicsModel, system: System, f: Tensor, steps: int,
               generator: torch.Generator) -> Proposal:

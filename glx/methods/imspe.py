@@ -41,8 +41,10 @@ class Imspe(PlannedMethod):
 
     def __init__(self, *, rollout_length: int, planner: Planner, T: int | None = None,
                  n_reference: int = 256, reference_seed: int = 0,
-                 redraw: bool = False) -> None:
-        super().__init__(rollout_length=rollout_length, planner=planner)
+                 redraw: bool = False,
+                 noise_floor: float = 0.0) -> None:
+        super().__init__(rollout_length=rollout_length, planner=planner,
+                         noise_floor=noise_floor)
         self.T = derived_horizon("T", T, rollout_length, f"rollout_length = {rollout_length}")
         self.reference = ReferenceDraw(check_horizon("n_reference", n_reference),
                                        int(reference_seed), bool(redraw))

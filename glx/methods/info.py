@@ -24,8 +24,10 @@ class Info(PlannedMethod):
     in_paper = True
 
     def __init__(self, *, rollout_length: int, planner: Planner, T: int | None = None,
-                 objective: str = "entropy_sum") -> None:
-        super().__init__(rollout_length=rollout_length, planner=planner)
+                 objective: str = "entropy_sum",
+                 noise_floor: float = 0.0) -> None:
+        super().__init__(rollout_length=rollout_length, planner=planner,
+                         noise_floor=noise_floor)
         self.T = derived_horizon("T", T, rollout_length, f"rollout_length = {rollout_length}")
         self.objective, self.score = objective, segment_objective(objective)
 

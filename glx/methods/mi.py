@@ -63,8 +63,10 @@ class MutualInformation(PlannedMethod):
 
     def __init__(self, *, rollout_length: int, planner: Planner, M: int | None = None,
                  T: int | None = None, n_reference: int = 256,
-                 reference_seed: int = 4242, redraw: bool = False) -> None:
-        super().__init__(rollout_length=rollout_length, planner=planner)
+                 reference_seed: int = 4242, redraw: bool = False,
+                 noise_floor: float = 0.0) -> None:
+        super().__init__(rollout_length=rollout_length, planner=planner,
+                         noise_floor=noise_floor)
         self.M, self.T = split_horizons(rollout_length, 0, M, T, kept="M", default=0,
                                         minimum_M=0)
         self.reference = ReferenceDraw(check_horizon("n_reference", n_reference),

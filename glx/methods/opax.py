@@ -36,8 +36,10 @@ class Opax(PlannedMethod):
     from_field = True
 
     def __init__(self, *, rollout_length: int, planner: Planner, T: int | None = None,
-                 beta: float = 2.0) -> None:
-        super().__init__(rollout_length=rollout_length, planner=planner)
+                 beta: float = 2.0,
+                 noise_floor: float = 0.0) -> None:
+        super().__init__(rollout_length=rollout_length, planner=planner,
+                         noise_floor=noise_floor)
         self.T = derived_horizon("T", T, rollout_length, f"rollout_length = {rollout_length}")
         if not float(beta) >= 0:
             raise ValueError(f"method.beta must be a number >= 0, got {beta!r}")

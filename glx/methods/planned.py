@@ -10,6 +10,7 @@ from torch import Tensor
 
 from glx.methods.base import Method, split_horizons
 from glx.models.base import DynamicsModel
+from glx.models.views import NoiseFloor
 from glx.planning.base import Planner, PlanResult, Steering, SumOfSquares
 from glx.planning.objectives import (
     TrajectoryObjective,
@@ -33,6 +34,8 @@ class PlannedMethod(Method):
     Args:
         rollout_length: actions executed per iteration (``Method``).
         planner: the optimiser.
+        noise_floor: ``eps`` of the planning noise floor ``(eps s_j)^2`` on output ``j``
+            (``glx.models.views.NoiseFloor``; 0, the default: the fitted noise as it is).
         Q, R, Q_T: weights of the reach cost (eqs. 14, 18). A scalar ``w`` means
             ``w * diag(1 / s_i^2)``, with ``s_i`` the half-range of GP-state (or
             action) dimension ``i`` over the evaluation box, so the cost is measured
@@ -42,12 +45,18 @@ class PlannedMethod(Method):
     """
 
     def __init__(self, *, rollout_length: int, planner: Planner, Q: Weight = 1.0,
-                 R: Weight = 0.01, Q_T: Weight = 10.0) -> None:
+                 R: Weight = 0.01, Q_T: Weight = 10.0, noise_floor: float = 0.0) -> None:
         super().__init__(rollout_length=rollout_length)
         if planner is None:
             raise ValueError(f"{type(self).__name__} needs a planner (planner=lbfgsb)")
+        if not float(noise_floor) >= 0:
+            raise ValueError(f"method.noise_floor must be a number >= 0, got {noise_floor!r}")
         self.planner = planner
         self.Q, self.R, self.Q_T = Q, R, Q_T
+        self.noise_floor = float(noise_floor)
+
+    def planning_model(self, model: DynamicsModel) -> Any:
+        return NoiseFloor.of(model, self.noise_floor)
 
     # ------------------------------------------------------------- helpers
     @staticmethod
@@ -184,8 +193,10 @@ class GlobalLocalMethod(PlannedMethod):
 
     def __init__(self, *, rollout_length: int, planner: Planner, M: int | None = None,
                  T: int | None = None, Q: Weight = 1.0, R: Weight = 0.01,
-                 Q_T: Weight = 10.0) -> None:
-        super().__init__(rollout_length=rollout_length, planner=planner, Q=Q, R=R, Q_T=Q_T)
+                 Q_T: Weight = 10.0,
+                 noise_floor: float = 0.0) -> None:
+        super().__init__(rollout_length=rollout_length, planner=planner, Q=Q, R=R, Q_T=Q_T,
+                         noise_floor=noise_floor)
         self.M, self.T = split_horizons(rollout_length, self.EXTRA, M, T, kept="T",
                                         default=self.LOCAL_STEPS, minimum_M=self.MIN_M)
 

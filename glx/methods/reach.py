@@ -37,8 +37,10 @@ class Reach(GlobalLocalMethod):
     MIN_M = 0
 
     def __init__(self, *, rollout_length: int, planner: Planner, M: int | None = None,
-                 T: int | None = None, objective: str = "logdet") -> None:
-        super().__init__(rollout_length=rollout_length, planner=planner, M=M, T=T)
+                 T: int | None = None, objective: str = "logdet",
+                 noise_floor: float = 0.0) -> None:
+        super().__init__(rollout_length=rollout_length, planner=planner, M=M, T=T,
+                         noise_floor=noise_floor)
         self.objective, self.score = objective, segment_objective(objective, start=self.M)
 
     def propose(self, model: DynamicsModel, system: System,

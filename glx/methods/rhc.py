@@ -31,9 +31,10 @@ class Rhc(Info):
     in_paper = False
 
     def __init__(self, *, rollout_length: int, planner: Planner, T: int | None = None,
-                 objective: str = "variance_sum") -> None:
+                 objective: str = "variance_sum",
+                 noise_floor: float = 0.0) -> None:
         if objective not in ("variance_sum", "logdet"):
             raise ValueError(f"method.objective must be variance_sum or logdet for rhc, got "
                              f"{objective!r}")
         super().__init__(rollout_length=rollout_length, planner=planner, T=T,
-                         objective=objective)
+                         objective=objective, noise_floor=noise_floor)

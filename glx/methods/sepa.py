@@ -23,8 +23,10 @@ class Sepa(PlannedMethod):
     in_paper = True
 
     def __init__(self, *, rollout_length: int, planner: Planner, M: int | None = None,
-                 Q: Weight = 1.0, R: Weight = 0.01, Q_T: Weight = 10.0) -> None:
-        super().__init__(rollout_length=rollout_length, planner=planner, Q=Q, R=R, Q_T=Q_T)
+                 Q: Weight = 1.0, R: Weight = 0.01, Q_T: Weight = 10.0,
+                 noise_floor: float = 0.0) -> None:
+        super().__init__(rollout_length=rollout_length, planner=planner, Q=Q, R=R, Q_T=Q_T,
+                         noise_floor=noise_floor)
         self.M = derived_horizon("M", M, rollout_length - 1,
                                  f"rollout_length - 1 = {rollout_length - 1}")
 
