@@ -30,6 +30,11 @@ evaluation:
   starts_per_trajectory: 10  # N3: start states on each test trajectory
   seed: 2022                 # the evaluation data depend on this seed alone
   mape_eps: 1.0e-6           # floor of |true| in MAPE (eqs. 21, 24)
+  # beside the paper's box, states the system visits within an iteration's rollout from
+  # x0 under broad random excitation (glx.evaluation.reachable): 0 leaves them out
+  reachable_n: 1000          # one-step samples (long-term starts: N2 x N3 of them)
+  reachable_rollouts: 192    # excitation rollouts they are drawn from
+  reachable_seed: 2024       # their own seed
 
 hydra:
   run:

@@ -83,7 +83,7 @@ def build(cfg: DictConfig) -> Components:
     method: Method = _make(cfg, "method")
     _check_execution(cfg, model, method)
     try:
-        evaluator = Evaluator(system, **cfg.evaluation)
+        evaluator = Evaluator(system, **cfg.evaluation, rollout_length=int(cfg.rollout_length))
     except ValueError as err:
         raise UsageError(str(err)) from None
     return Components(system, model, method, evaluator)

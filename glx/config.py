@@ -31,6 +31,9 @@ class EvaluationConfig:
     starts_per_trajectory: int = MISSING
     seed: int = MISSING
     mape_eps: float = MISSING
+    reachable_n: int = MISSING
+    reachable_rollouts: int = MISSING
+    reachable_seed: int = MISSING
 
 
 @dataclass

@@ -83,6 +83,9 @@ class Record:
             (``metrics.nlpd``: accuracy and calibration together).
         calibration: the one-step standardised errors binned by distance from the
             training inputs (``metrics.calibration``: ``edges``, ``n``, ``rms_z``).
+        reachable_onestep_rmse, reachable_onestep_nlpd, reachable_longterm_rmse,
+        reachable_onestep_score, reachable_longterm_score: the same measures on states
+            the system visits (``glx.evaluation.reachable``), beside the paper's box.
         entropy_sum: eq. 26 along the rollout just explored, under the model that
             planned it.
         plan: the method's planning record (``Method`` and ``Proposal.info``).
@@ -104,6 +107,11 @@ class Record:
     longterm_score: float | None = None
     onestep_nlpd: dict[str, float] | None = None
     calibration: dict[str, list] | None = None
+    reachable_onestep_rmse: dict[str, float] | None = None
+    reachable_onestep_nlpd: dict[str, float] | None = None
+    reachable_longterm_rmse: dict[str, float] | None = None
+    reachable_onestep_score: float | None = None
+    reachable_longterm_score: float | None = None
     entropy_sum: float | None = None
     plan: dict[str, Any] | None = None
     execute: dict[str, Any] | None = None

@@ -163,3 +163,31 @@ def test_records_hold_the_nlpd_and_the_calibration(small_cfg, tmp_path):
     (record,) = run(small_cfg("method=random", "n_iter=1"), output_dir=tmp_path)
     assert set(record.onestep_nlpd) == set(record.onestep_rmse)
     assert sum(record.calibration["n"]) == 64  # every one-step sample in some bin
+
+
+def test_the_reachable_set_lies_on_excitation_rollouts_from_x0():
+    """Every drawn state is a state of one of the excitation rollouts from x0 (drawn again
+    from the same seed), the actions of each kind within the bounds."""
+    from glx.evaluation.reachable import excitation, reachable_states
+    sys = CartPole()
+    actions = excitation(sys, 6, 41, torch.Generator().manual_seed(3))
+    assert actions.shape == (6, 41, 1)
+    assert bool(((actions >= sys.u_min) & (actions <= sys.u_max)).all())
+    assert bool((actions[2].abs() == float(sys.u_max)).all())  # the bang-bang kind
+    x = reachable_states(sys, 41, 6, 50, torch.Generator().manual_seed(3))
+    pool = sys.rollout(excitation(sys, 6, 41, torch.Generator().manual_seed(3)))[:, 1:]
+    pool = pool.reshape(-1, 4)
+    assert x.shape == (50, 4)
+    assert all(bool((pool == row).all(-1).any()) for row in x)
+
+
+def test_the_true_dynamics_score_zero_on_the_reachable_set():
+    sys = CartPole()
+    ev = Evaluator(sys, n_onestep=20, longterm_steps=4, n_trajectories=2, trajectory_length=10,
+                   starts_per_trajectory=5, reachable_n=40, reachable_rollouts=9,
+                   rollout_length=20)
+    out = ev(_TrueModel(sys), sys.rollout(sys.sample_actions(30, torch.Generator())))
+    assert set(out["reachable_onestep_rmse"]) == set(sys.feature_names)
+    assert max(out["reachable_onestep_rmse"].values()) < 1e-9
+    assert max(out["reachable_longterm_rmse"].values()) < 1e-9
+    assert ev.reachable.longterm_u.shape == (10, 4, 1) and len(ev.reachable.onestep_f) == 40

@@ -3,15 +3,44 @@
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 
 import torch
 from torch import Tensor
 
 from glx.evaluation.metrics import calibration, exploration_ratio, mape, nlpd, rmse
+from glx.evaluation.reachable import excitation, reachable_states
 from glx.models.base import DynamicsModel
 from glx.systems.base import System
 
 log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class ReachableSet:
+    """The reachable-state set's one-step samples (GP states, actions, true next GP
+    states) and long-term windows (start GP states, `S x K x d_u` actions, true final GP
+    states); see ``glx.evaluation.reachable``."""
+
+    onestep_f: Tensor
+    onestep_u: Tensor
+    onestep_true: Tensor
+    longterm_f0: Tensor
+    longterm_u: Tensor
+    longterm_true: Tensor
+
+    @classmethod
+    def draw(cls, system: System, rollout_length: int, rollouts: int, n: int, starts: int,
+             steps: int, gen: torch.Generator) -> ReachableSet:
+        x = reachable_states(system, rollout_length, rollouts, n + starts, gen)
+        u = system.sample_actions(len(x) - starts, gen)
+        true = system.features(system.step(x[starts:], u))
+        ok = torch.isfinite(true).all(-1)
+        windows = excitation(system, starts, steps, gen)
+        ends = system.rollout(windows, x[:starts])[:, -1]
+        fine = torch.isfinite(ends).all(-1)
+        return cls(system.features(x[starts:])[ok], u[ok], true[ok],
+                   system.features(x[:starts])[fine], windows[fine], system.features(ends)[fine])
 
 
 class Evaluator:
@@ -29,11 +58,18 @@ class Evaluator:
         starts_per_trajectory: ``N3``, random start states on each trajectory.
         seed: seed of the evaluation data.
         mape_eps: floor of ``|true|`` in MAPE (see ``metrics.mape``).
+        reachable_n: states of the reachable-state set (``glx.evaluation.reachable``;
+            0: none), scored one-step and long-term beside the paper's box.
+        reachable_rollouts: the excitation rollouts it is drawn from.
+        reachable_seed: its seed (its own: neither the evaluation's nor a run's).
+        rollout_length: the excitation rollouts' length (the run's per-iteration length).
     """
 
     def __init__(self, system: System, *, n_onestep: int, longterm_steps: int,
                  n_trajectories: int, trajectory_length: int, starts_per_trajectory: int,
-                 seed: int = 2022, mape_eps: float = 1e-6) -> None:
+                 seed: int = 2022, mape_eps: float = 1e-6, reachable_n: int = 0,
+                 reachable_rollouts: int = 128, reachable_seed: int = 2024,
+                 rollout_length: int = 41) -> None:
         k = int(longterm_steps)
         for name, v in [("n_onestep", n_onestep), ("longterm_steps", longterm_steps),
                         ("n_trajectories", n_trajectories),
@@ -80,6 +116,10 @@ class Evaluator:
             raise ValueError("evaluation: the true system diverges from every evaluation "
                              "state; narrow the box")
         self.grid_idx = [system.box_names.index(d) for d in system.grid_dims]
+        self.reachable = None if not reachable_n else ReachableSet.draw(
+            system, rollout_length, int(reachable_rollouts), int(reachable_n),
+            int(n_trajectories) * int(starts_per_trajectory), k,
+            torch.Generator().manual_seed(int(reachable_seed)))
 
     def _named(self, values: Tensor) -> dict[str, float]:
         return {n: float(v) for n, v in zip(self.names, values, strict=True)}
@@ -141,8 +181,27 @@ class Evaluator:
 
     @property
     def _spread(self) -> dict[str, Tensor]:
-        return {"onestep": self.onestep_true.std(0).clamp_min(1e-12),
-                "longterm": self.longterm_true.std(0).clamp_min(1e-12)}
+        out = {"onestep": self.onestep_true.std(0).clamp_min(1e-12),
+               "longterm": self.longterm_true.std(0).clamp_min(1e-12)}
+        if self.reachable is not None:
+            out.update(reachable_onestep=self.reachable.onestep_true.std(0).clamp_min(1e-12),
+                       reachable_longterm=self.reachable.longterm_true.std(0).clamp_min(1e-12))
+        return out
+
+    @torch.no_grad()
+    def on_reachable(self, model: DynamicsModel) -> dict:
+        """The reachable-state set's one-step RMSE and NLPD, long-term RMSE and both scores."""
+        r = self.reachable
+        mean, var = model.predict(r.onestep_f, r.onestep_u)
+        f = r.longterm_f0
+        for k in range(self.longterm_steps):
+            f, _ = model.predict(f, r.longterm_u[:, k])
+        one, long = self._named(rmse(mean, r.onestep_true)), self._named(rmse(f, r.longterm_true))
+        return {"reachable_onestep_rmse": one,
+                "reachable_onestep_nlpd": self._named(nlpd(mean, var, r.onestep_true)),
+                "reachable_longterm_rmse": long,
+                "reachable_onestep_score": self.score(one, "reachable_onestep"),
+                "reachable_longterm_score": self.score(long, "reachable_longterm")}
 
     def __call__(self, model: DynamicsModel, visited: Tensor,
                  train: tuple[Tensor, Tensor] | None = None) -> dict:
@@ -158,4 +217,6 @@ class Evaluator:
                "longterm_score": self.score(long_rmse, "longterm")}
         if train is not None:
             out.update(self.onestep_calibration(model, *train))
+        if self.reachable is not None:
+            out.update(self.on_reachable(model))
         return out
