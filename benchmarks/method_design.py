@@ -24,7 +24,7 @@ from hydra.utils import instantiate
 
 import glx
 from glx.outputs import RunDir, is_complete
-from glx.study.runs import ABLATIONS, PAPER
+from glx.study.runs import ABLATIONS, PAPER, SETTINGS
 from glx.study.stats import ERROR_COLUMNS, cell, error_ratios, random_baseline
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,7 +52,7 @@ def overrides(name: str, system: str) -> list[str]:
     ablation's model setting."""
     base, _, ablation = name.partition("+")
     out = _mi_reach(system) if base == "mi_reach" else VARIANTS[base]
-    return [*out, ABLATIONS[ablation]] if ablation else out
+    return [*out, SETTINGS[ablation]] if ablation else out
 
 
 def run_variant(out: Path, system: str, name: str, seeds: list[int]) -> None:

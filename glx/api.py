@@ -107,6 +107,21 @@ def experiment(overrides: Sequence[str] = (), run_dir: str | Path | None = None)
     return _finished(out)
 
 
+def check(overrides: Sequence[str] = ()) -> DictConfig:
+    """Compose a run's config and build its components (system, model, method, evaluation
+    sets) without running it: every refusal ``python -m glx`` would give before any work
+    is raised here as ``glx.errors.UsageError`` (one line). Returns the config.
+
+    Args:
+        overrides: as for ``experiment``.
+    """
+    from glx.build import build
+
+    cfg = compose(overrides)
+    build(cfg)
+    return cfg
+
+
 def resume(run_dir: str | Path, n_iter: int | None = None) -> Run:
     """Continue the run in ``run_dir`` with its own settings (its ``config.yaml``).
 

@@ -96,3 +96,14 @@ def test_run_dirs_are_named_by_system_name(tmp_path):
     (run_dir,) = (tmp_path / "outputs" / "runs").iterdir()
     assert run_dir.name.endswith("_iglob_dmc-pendulum-swingup_seed0")
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+def test_check_builds_without_running_and_raises_the_runs_refusals(tmp_path, monkeypatch):
+    from glx.errors import UsageError
+
+    monkeypatch.chdir(tmp_path)
+    cfg = glx.check(["system=double_integrator", "method=sepa"])
+    assert cfg.method._target_ == "glx.methods.Sepa"
+    assert not list(tmp_path.iterdir())  # nothing written
+    with pytest.raises(UsageError, match="n_iter must be a positive integer, got 0"):
+        glx.check(["system=double_integrator", "n_iter=0"])

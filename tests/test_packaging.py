@@ -41,7 +41,8 @@ def test_help_is_glx_own(tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     out = proc.stdout
     assert out.startswith("glx: actively learning Gaussian-process models")
-    assert "method: glob, iglob, info, mi, random, reach, sepa" in out
+    assert ("method: glob, greedy, iglob, imspe, info, mi, opax, random, reach, rhc, sepa"
+            in out)
     assert "system: cartpole, dmc, double_integrator, mjcf, reacher2, reacher3" in out
     assert "resume=true hydra.run.dir=<run dir>" in out and "metrics.jsonl" in out
     assert "_target_: glx.methods.IGlob" in out  # the composed default config

@@ -139,9 +139,16 @@ def test_the_driver_runs_only_what_has_not_finished(study, tmp_path):
         import shutil
         shutil.rmtree(_rewrite)
         _write_run(_rewrite, "sepa", 4)
-    cmd = sweep.cell_command("reacher3", "mi", [7, 9], tmp_path, ["model.target=delta"], 2)
+    cmd = sweep.cell_command(["system=reacher3", "method=mi", "model.target=delta"], [7, 9],
+                             tmp_path, 2)
     assert "seed=7,9" in cmd and "model.target=delta" in cmd and "resume=auto" in cmd
     assert f"hydra.sweep.dir={tmp_path}" in cmd and "hydra.launcher.n_jobs=2" in cmd
+    assert "hydra/launcher=joblib" in cmd
+    slurm = sweep.cell_command(["system=reacher3", "method=mi"], [7], tmp_path,
+                               launcher="slurm")
+    assert "hydra/launcher=slurm" in slurm and not any("n_jobs" in a for a in slurm)
+    with pytest.raises(ValueError, match="launcher must be one of joblib, slurm"):
+        sweep.cell_command([], [1], tmp_path, launcher="ray")
     assert sweep.parse_seeds("0-3") == [0, 1, 2, 3] and sweep.parse_seeds("5,2") == [5, 2]
     with pytest.raises(ValueError, match="a range a-b or a list"):
         sweep.parse_seeds("zero")

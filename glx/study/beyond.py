@@ -1,4 +1,5 @@
-"""The study beyond the paper: the new methods against the paper's, and the ablations.
+"""The study beyond the paper: glx's new methods, the field's baselines and closed-loop
+execution against the paper's methods, and the ablations.
 
 For ``glx.study.paper.write_docs``: comparison.md's "Beyond the paper" part, the
 ``beyond`` block of ``docs/results.md`` and the README's headline. Errors ÷ random and
@@ -11,11 +12,13 @@ import statistics
 from pathlib import Path
 from typing import NamedTuple
 
+from glx.methods.catalog import field_methods
 from glx.report import Group
 from glx.study.runs import (
     ABLATIONS,
     NEW,
     PAPER,
+    SETTINGS,
     SYSTEMS,
     exploration,
     group_error_ratios,
@@ -25,6 +28,13 @@ from glx.study.runs import (
 )
 from glx.study.stats import ALPHA, ERROR_COLUMNS, FAMILIES, cell, paired, random_baseline
 
+#: the field's baselines (greedy, RHC, OPAX, IMSPE), beside glx's new methods
+FIELD = tuple(field_methods())
+#: the setting of closed-loop execution (``glx.study.runs.SETTINGS``) and its suffix
+CLOSED = "closed"
+#: a steered target counts as reached within this distance (box half-widths = 1)
+REACHED = 0.25
+
 #: comparison.md's words on this part
 EXPLAINED = ("Errors ÷ random as in the study's comparison above, on the default model's scale: "
              "the mean over GP-state dimensions of the final RMSE divided by random "
@@ -32,6 +42,10 @@ EXPLAINED = ("Errors ÷ random as in the study's comparison above, on the defaul
              "paper's model). Paired tests: one-sided Wilcoxon signed-rank over the seeds "
              "both have; \"better by\" is the median over seeds of how much the first "
              "method is better, positive for every measure.")
+
+
+#: the tables' order: random, the paper's methods, glx's new ones, the field's
+ORDER = ("random", *PAPER, *NEW, *FIELD)
 
 
 def table(groups: dict[str, Group], base: dict[str, dict[str, float]], methods: list[str]
@@ -95,13 +109,14 @@ def ablations(results: Path, system: str, groups: dict[str, Group],
               ) -> tuple[list[str], list[str]]:
     """comparison.md and docs lines of a system's ablations (``ABLATIONS``)."""
     md, doc = [], []
-    for name, setting in ABLATIONS.items():
+    for name in ABLATIONS:
+        setting = SETTINGS[name]
         ab = groups_by_method(runs_dir(results, system, name), system)
         if not ab:
             continue
-        ab_rows, ab_t = table(ab, base, [m for m in ("random", *PAPER, *NEW) if m in ab])
+        ab_rows, ab_t = table(ab, base, [m for m in ORDER if m in ab])
         gains = []
-        for m in (x for x in ("random", *PAPER, *NEW) if x in ab and x in groups):
+        for m in (x for x in ORDER if x in ab and x in groups):
             for measure in ("one-step", "long-term"):
                 test = paired(ab_t[measure][m], t[measure][m])
                 gains.append(f"| {m} | {measure} | {test.seeds} | {test.better_by:+.3g} | "
@@ -116,9 +131,55 @@ def ablations(results: Path, system: str, groups: dict[str, Group],
     return md, doc
 
 
+def _plans(group: Group) -> list[dict]:
+    return [r.plan for run in group.runs for r in run.records if r.plan]
+
+
+def reach_stats(group: Group) -> tuple[float, float] | None:
+    """The share of an iteration's steered targets the executed rollout came within
+    ``REACHED`` of, and the median distance between the model's mean prediction of the
+    executed actions and the true state where the informative segment starts (both in
+    box half-widths); ``None`` for a method without targets."""
+    plans = [p for p in _plans(group) if "target_closest_distance" in p]
+    if not plans:
+        return None
+    errors = [p["segment_start_error"] for p in plans if "segment_start_error" in p]
+    return (statistics.fmean(p["target_closest_distance"] <= REACHED for p in plans),
+            statistics.median(errors) if errors else float("nan"))
+
+
+def closed_loop(groups: dict[str, Group], closed: dict[str, Group],
+                t: dict[str, dict[str, dict[int, float]]],
+                ct: dict[str, dict[str, dict[int, float]]]) -> list[str]:
+    """Open against closed loop per method: both errors (paired), the targets reached,
+    the segment-start error, the re-plans and what they cost."""
+    rows = ["| method | measure | seeds | closed better by (median) | p (one-sided) | p of "
+            "the opposite |", "|---|---|---|---|---|---|"]
+    both = [m for m in ORDER if m in closed and m in groups]
+    for m in both:
+        for measure in ("one-step", "long-term"):
+            test = paired(ct[measure][m], t[measure][m])
+            rows.append(f"| {m} | {measure} | {test.seeds} | {test.better_by:+.3g} | "
+                        f"{test.p:.2g} | {test.p_opposite:.2g} |")
+    steer = [f"| method | targets reached within {REACHED} (open / closed) | segment-start "
+             "error, median (open / closed) | re-plans per iteration | plan s per run "
+             "(open / closed) |", "|---|---|---|---|---|"]
+    for m in both:
+        o, c = reach_stats(groups[m]), reach_stats(closed[m])
+        replans = [p.get("replans/count", 0) for p in _plans(closed[m])]
+        secs = [statistics.median(sum(r.time.get("plan", 0.0) for r in run.records)
+                                  for run in g.runs) for g in (groups[m], closed[m])]
+        steer.append(f"| {m} | " + (f"{100 * o[0]:.0f} % / {100 * c[0]:.0f} % | {o[1]:.2f} "
+                                    f"/ {c[1]:.2f}" if o and c else "– | –")
+                     + f" | {statistics.fmean(replans) if replans else 0:.1f} | "
+                       f"{secs[0]:.1f} / {secs[1]:.1f} |")
+    return ["Closed loop against open loop, per method (paired over seeds):", "", *rows, "",
+            *steer, ""]
+
+
 class SystemPart(NamedTuple):
-    """One system's part: comparison.md and docs lines, the paired tests of the new
-    methods (``{(method, other, measure): (better by, p)}``) and the per-seed tables."""
+    """One system's part: comparison.md and docs lines, the paired tests of glx's methods
+    (``{(method, other, measure): (better by, p)}``) and the per-seed tables."""
 
     md: list[str]
     doc: list[str]
@@ -127,25 +188,39 @@ class SystemPart(NamedTuple):
 
 
 def system_part(results: Path, system: str) -> SystemPart:
-    """The new methods against the paper's on one system, and its ablations."""
+    """The new methods, the field's and the closed-loop variants against the paper's
+    methods on one system, and its ablations."""
     groups = groups_by_method(runs_dir(results, system), system)
-    if "random" not in groups or not any(m in groups for m in NEW):
+    if "random" not in groups or not any(m in groups for m in (*NEW, *FIELD)):
         return SystemPart([], [], {}, {})
     base = {f: random_baseline(group_finals(groups["random"], f)) for f in FAMILIES}
-    order = [m for m in ("random", *PAPER, *NEW) if m in groups]
+    order = [m for m in ORDER if m in groups]
     rows, t = table(groups, base, order)
-    new = [m for m in NEW if m in groups]
-    test_rows, res = tests(t, new, [m for m in ("random", *PAPER) if m in groups])
+    closed = groups_by_method(runs_dir(results, system, CLOSED), system)
+    closed_md = []
+    if closed:
+        c_rows, ct = table(closed, base, [m for m in ORDER if m in closed])
+        closed_md = [f"### {system}, closed loop (`{SETTINGS[CLOSED]}`)", "",
+                     "Errors ÷ random on the same scale:", "", *c_rows, "",
+                     *closed_loop(groups, closed, t, ct)]
+        for measure, per in ct.items():  # the variants join the tables as <method>+closed
+            t[measure].update({f"{m}+{CLOSED}": v for m, v in per.items()})
+    mine = [m for m in t["one-step"] if m in (*NEW, *FIELD) or m.endswith(f"+{CLOSED}")]
+    test_rows, res = tests(t, mine, [m for m in ("random", *PAPER) if m in groups])
     md = [f"## {SYSTEMS.get(system, system)} ({system})", "", *rows, "",
-          "Each new method against each of the others:", "", *test_rows, ""]
+          "Each new method, field baseline and closed-loop variant against random and the "
+          "paper's methods:", "", *test_rows, "", *closed_md]
     doc = [f"**{SYSTEMS.get(system, system)}**, one-step error ÷ random best first: "
-           f"{_best(t['one-step'], order)}; long-term: {_best(t['long-term'], order)}.",
-           "", *rows, ""]
+           f"{_best(t['one-step'], list(t['one-step']))}; long-term: "
+           f"{_best(t['long-term'], list(t['long-term']))}.", "", *rows, ""]
+    if closed:
+        doc += closed_md
     ab_md, ab_doc = ablations(results, system, groups, base, t)
     md, doc = md + ab_md, doc + ab_doc
-    if (results / system / "trajectories.png").is_file():
-        doc += [f"![where each method went, {system}](../results/{system}/trajectories.png)",
-                ""]
+    for name, label in (("trajectories.png", "where each method went"),
+                        (f"{CLOSED}/trajectories.png", "where each method went, closed loop")):
+        if (results / system / name).is_file():
+            doc += [f"![{label}, {system}](../results/{system}/{name})", ""]
     return SystemPart(md, doc, res, t)
 
 
@@ -153,8 +228,8 @@ def headline(tables: dict[str, dict[str, dict[str, dict[int, float]]]]) -> list[
     """The README's table: every method's mean one-step / long-term error ÷ random on each
     system (the best of each column in bold)."""
     systems = list(tables)
-    methods = [m for m in ("random", *PAPER, *NEW) if all(m in tables[s]["one-step"]
-                                                           for s in systems)]
+    methods = [m for m in tables[systems[0]]["one-step"]
+               if all(m in tables[s]["one-step"] for s in systems)]
     mean = {(s, ms, m): statistics.fmean(tables[s][ms][m].values())
             for s in systems for ms in ("one-step", "long-term") for m in methods}
     best = {(s, ms): min(methods, key=lambda m: mean[(s, ms, m)])
@@ -182,9 +257,9 @@ def beyond_sections(results: Path, systems: list[str]
     if not all_tests:
         return [], ["The study of the new methods has not run yet (`python -m glx.study run "
                     "--methods reach mi`)."], []
+    candidates = list(dict.fromkeys(m for r in all_tests.values() for (m, o, _) in r
+                                    if o == "sepa"))
     verdict = ["Does one method beat each of Sepa, Info, Glob and iGlob on the one-step and "
                f"the long-term error on every system (one-sided paired Wilcoxon, p < {ALPHA})?",
-               "",
-               *aim([m for m in NEW if any((m, "sepa", "one-step") in r
-                                           for r in all_tests.values())], all_tests), ""]
+               "", *aim(candidates, all_tests), ""]
     return md + ["## The aim", "", *verdict], [*doc, *verdict], headline(tables)

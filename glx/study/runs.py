@@ -1,6 +1,6 @@
 """Where the study's runs live and how its tables read them.
 
-A study's runs: ``<results>/<system>/runs[_<ablation>]/<method>_seed<k>/``, run dirs of
+A study's runs: ``<results>/<system>/runs[_<setting>]/<method>_seed<k>/``, run dirs of
 ``python -m glx`` (``glx.outputs``), read through ``glx.outputs.RunDir`` and
 ``glx.report.load_sweep``.
 """
@@ -20,13 +20,18 @@ SYSTEMS = {"cartpole": "cart-pole", "reacher2": "modified Reacher-v2",
            "reacher3": "3-link reacher"}
 #: the paper's four methods (its Table 2), beside the random baseline; and the new ones
 PAPER, NEW = tuple(paper_methods()), tuple(new_methods())
-#: the ablations of the study: the runs dir's suffix and the model setting
-ABLATIONS = {"delta": "model.target=delta", "drop": "model.drop_invariant=true"}
+#: the study's settings beyond the defaults, each run in its own runs dir (its suffix):
+#: the model's ablations, and closed-loop execution (its re-plan interval chosen in
+#: docs/decisions.md)
+SETTINGS = {"delta": "model.target=delta", "drop": "model.drop_invariant=true",
+            "closed": "execution.replan_every=10"}
+#: the settings that change the model (the ablations of the study's docs)
+ABLATIONS = ("delta", "drop")
 
 
-def runs_dir(results: Path, system: str, ablation: str | None = None) -> Path:
-    """``<results>/<system>/runs[_<ablation>]``: one study cell's run dirs."""
-    return Path(results) / system / (f"runs_{ablation}" if ablation else "runs")
+def runs_dir(results: Path, system: str, setting: str | None = None) -> Path:
+    """``<results>/<system>/runs[_<setting>]``: one study cell's run dirs."""
+    return Path(results) / system / (f"runs_{setting}" if setting else "runs")
 
 
 def run_name(method: str, seed: int) -> str:

@@ -1,0 +1,235 @@
+"""The benchmark's page: the ``leaderboard`` block of ``docs/benchmark.md``, its figures
+(curves per task, the ranks) and the README's ``bench`` block, from a
+``glx.study.leaderboard.Board``. Nothing in them is typed by hand."""
+
+from __future__ import annotations
+
+import os
+import statistics
+from collections.abc import Mapping
+from pathlib import Path
+
+from glx.methods.catalog import field_methods
+from glx.study.blocks import write_block
+from glx.study.leaderboard import (
+    MEASURES,
+    Board,
+    Result,
+    against_field,
+    leader_tests,
+    separation,
+)
+from glx.study.stats import ALPHA
+
+
+def _fmt(value: float | None) -> str:
+    return "–" if value is None else f"{value:.3g}"
+
+
+def _median(values: Mapping[int, float]) -> float | None:
+    return statistics.median(values.values()) if values else None
+
+
+def task_table(board: Board, task: str) -> list[str]:
+    """One task's rows: every entry's seeds, areas, scores, NLPD, seconds and ranks."""
+    rows = ["| entry | seeds | one-step area | long-term area | score (rank) | reachable "
+            "one-step | reachable long-term | reachable score (rank) | NLPD | reachable NLPD "
+            "| s per run |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    def mean(values: Mapping[int, float]) -> float | None:
+        return statistics.fmean(values.values()) if values else None
+
+    def ranked(res: Result, entry: str, score: str) -> str:
+        place = board.task_ranks[score][task].get(entry)
+        return _fmt(mean(res.score(score))) + (f" ({place:g})" if place else "")
+
+    for entry in sorted(board.results[task], key=lambda e: board.task_ranks["score"][task]
+                        .get(e, float("inf"))):
+        res = board.results[task][entry]
+        rows.append(f"| {entry} | {len(res.seeds)} | {_fmt(mean(res.area('one-step')))} | "
+                    f"{_fmt(mean(res.area('long-term')))} | {ranked(res, entry, 'score')} | "
+                    f"{_fmt(mean(res.area('reachable one-step')))} | "
+                    f"{_fmt(mean(res.area('reachable long-term')))} | "
+                    f"{ranked(res, entry, 'reachable')} | "
+                    f"{_fmt(mean(res.nlpd.get('nlpd', {})))} | "
+                    f"{_fmt(mean(res.nlpd.get('reachable nlpd', {})))} | "
+                    f"{_fmt(_median(res.seconds))} |")
+    return rows
+
+
+def rank_table(board: Board) -> list[str]:
+    """Every entry's rank per task and its mean rank, best first; reachable beside."""
+    tasks = board.tasks
+    rows = ["| entry | mean rank | mean rank, reachable | " + " | ".join(tasks) + " |",
+            "|---|---|---|" + "---|" * len(tasks)]
+    for entry in board.order():
+        cells = [f"{board.task_ranks['score'][t][entry]:g}" for t in tasks]
+        reach = board.rank["reachable"].get(entry)
+        rows.append(f"| {entry} | {board.rank['score'][entry]:.2f} | {_fmt(reach)} | "
+                    + " | ".join(cells) + " |")
+    return rows
+
+
+def test_table(board: Board) -> list[str]:
+    tests = leader_tests(board)
+    if not tests:
+        return []
+    leader = board.order()[0]
+    rows = [f"The leader, **{leader}**, against each entry (one-sided paired Wilcoxon on the "
+            f"per-seed score; Holm over all {len(tests)} tests; *better by*: the median over "
+            "seeds of the other's score minus the leader's):", "",
+            "| task | against | seeds | leader better on | better by | p | Holm's p |",
+            "|---|---|---|---|---|---|---|"]
+    rows += [f"| {t} | {o} | {n} | {w} | {b:+.3g} | {p:.2g} | {a:.2g} |"
+             for t, o, n, w, b, p, a in tests]
+    shown = sum(a < ALPHA for *_, a in tests)
+    return [*rows, "", f"The leader is significantly better (Holm's p < {ALPHA}) in {shown} "
+            f"of {len(tests)} comparisons."]
+
+
+def field_lines(board: Board) -> list[str]:
+    """Whether a method of glx's beats every one of the field's baselines on most tasks."""
+    res = against_field(board)
+    if not res:
+        return []
+    n = len(board.tasks)
+    lines = [f"Does one of glx's methods beat every one of the field's baselines "
+             f"({', '.join(f for f in field_methods() if f in board.rank['score'])}) on a "
+             f"majority of the {n} tasks? Per entry: tasks where its mean score is below each "
+             f"baseline's; tasks where it is better than each at one-sided paired p < {ALPHA} "
+             "(uncorrected):", ""]
+    lines += [f"* {e}: lower on {lo}, significantly better on {sig} of {k}"
+              for e, (lo, sig, k) in res.items()]
+    winners = [e for e, (_, sig, k) in res.items() if sig > k / 2]
+    lower = [e for e, (lo, _, k) in res.items() if lo > k / 2]
+    lines += ["", "**" + (f"Yes: {', '.join(winners)}." if winners else
+                          "No method of glx's does, at p < 0.05." +
+                          (f" Lower mean scores than every baseline on a majority: "
+                           f"{', '.join(lower)}." if lower else "")) + "**"]
+    return lines
+
+
+def _band(values: list[float]) -> tuple[float, float, float]:
+    if len(values) == 1:
+        return values[0], values[0], values[0]
+    q1, q2, q3 = statistics.quantiles(values, n=4, method="inclusive")
+    return q2, q1, q3
+
+
+def curves_figure(board: Board, task: str, out: Path) -> Path:
+    """A task's curves: median and quartiles over seeds of each measure, every entry."""
+    from glx.report.figures import pyplot_style
+
+    plt, rc = pyplot_style()
+    measures = [m for m in MEASURES if any(m in r.curves for r in board.results[task].values())]
+    with plt.rc_context(rc):
+        fig, axes = plt.subplots(1, len(measures), figsize=(2.4 * len(measures), 2.2),
+                                 squeeze=False)
+        cmap = plt.get_cmap("tab20")
+        for ax, measure in zip(axes[0], measures, strict=True):
+            for i, entry in enumerate(board.order() or list(board.results[task])):
+                res = board.results[task].get(entry)
+                if res is None or measure not in res.curves:
+                    continue
+                per_it = list(zip(*res.curves[measure].values(), strict=True))
+                mid, lo, hi = zip(*(_band(list(v)) for v in per_it), strict=True)
+                style = "--" if "+" in entry else "-"
+                ax.plot(res.samples, mid, style, lw=1.1, color=cmap(i % 20), label=entry)
+                ax.fill_between(res.samples, lo, hi, color=cmap(i % 20), alpha=0.08, lw=0)
+            ax.axhline(1.0, color="0.5", lw=0.6, ls=":")
+            ax.set_title(measure)
+            ax.set_xlabel("samples")
+            ax.grid(alpha=0.25, lw=0.5)
+        axes[0][0].set_ylabel("error ÷ random's final")
+        handles, labels = axes[0][0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0),
+                   ncol=min(len(labels), 8), frameon=False)
+        path = out / f"{task}.png"
+        fig.savefig(path, dpi=150, bbox_inches="tight")
+        plt.close(fig)
+    return path
+
+
+def ranks_figure(board: Board, out: Path) -> Path:
+    """Every entry's rank on every task (a heat map), best mean rank at the top."""
+    from glx.report.figures import pyplot_style
+
+    plt, rc = pyplot_style()
+    order, tasks = board.order(), board.tasks
+    grid = [[board.task_ranks["score"][t][e] for t in tasks] for e in order]
+    with plt.rc_context(rc):
+        fig, ax = plt.subplots(figsize=(1.0 + 0.55 * len(tasks), 0.8 + 0.28 * len(order)))
+        im = ax.imshow(grid, cmap="viridis_r", aspect="auto")
+        ax.set_xticks(range(len(tasks)), tasks, rotation=40, ha="right")
+        ax.set_yticks(range(len(order)),
+                      [f"{e} ({board.rank['score'][e]:.1f})" for e in order])
+        for i, row in enumerate(grid):
+            for j, value in enumerate(row):
+                ax.text(j, i, f"{value:g}", ha="center", va="center", fontsize=6,
+                        color="white" if value > len(order) / 2 else "black")
+        ax.set_title("rank per task (mean rank)")
+        fig.colorbar(im, ax=ax, fraction=0.04, pad=0.02)
+        path = out / "ranks.png"
+        fig.savefig(path, dpi=150, bbox_inches="tight")
+        plt.close(fig)
+    return path
+
+
+def board_lines(board: Board, figures: Path | None, link: str = "") -> list[str]:
+    """The ``leaderboard`` block: mean ranks, the tests, the field question, every task."""
+    if not board.tasks or not board.rank["score"]:
+        return ["No task has complete runs of random yet (`python -m glx.study bench`)."]
+    seeds = {t.name: len(t.seeds) for t in board.suite.tasks}
+    lines = [f"Suite `{board.suite.name}`: {len(board.tasks)} tasks, "
+             f"{len(board.rank['score'])} entries ranked on all of them.", "",
+             "### Mean ranks", "", *rank_table(board), ""]
+    if figures is not None:
+        lines += [f"![ranks per task]({link}{figures.name}/ranks.png)", ""]
+    lines += ["### The leader against the others", "", *test_table(board), "",
+              "### Against the field's baselines", "", *field_lines(board), "",
+              "### Per task", "",
+              "Areas: the mean over iterations of error ÷ random's final (1 = random "
+              "actions' final error throughout); score = the mean of the one-step and "
+              "long-term areas, reachable score the same on visited states; NLPD: final "
+              "one-step, mean over dimensions (nats); s per run: median in-loop seconds.", ""]
+    for task in board.tasks:
+        spec = next(t for t in board.suite.tasks if t.name == task)
+        box, visited = separation(board, task), separation(board, task, "reachable")
+        lines += [f"#### {task}", "", f"{spec.why} (`{' '.join(spec.overrides)}`, up to "
+                  f"{seeds[task]} seeds)", "", *task_table(board, task), "",
+                  f"Pairs of entries told apart (two-sided paired Wilcoxon p < {ALPHA}; "
+                  f"after Holm over the pairs): by the score {box[0]} of {box[2]} ({box[1]}), "
+                  f"by the reachable score {visited[0]} of {visited[2]} ({visited[1]}).", ""]
+        if figures is not None:
+            lines += [f"![curves, {task}]({link}{figures.name}/{task}.png)", ""]
+    return lines
+
+
+def headline(board: Board, top: int = 5) -> list[str]:
+    """The README's lines: the top of the mean ranks."""
+    order = board.order()
+    if not order:
+        return []
+    return [f"| place | method | mean rank over {len(board.tasks)} tasks | reachable |",
+            "|---|---|---|---|",
+            *(f"| {i + 1} | {e} | {board.rank['score'][e]:.2f} | "
+              f"{_fmt(board.rank['reachable'].get(e))} |" for i, e in enumerate(order[:top]))]
+
+
+def write_leaderboard(board: Board, doc: Path, figures: Path | None,
+                      readme: Path | None = None) -> list[str]:
+    """Write the ``leaderboard`` block of ``doc`` (figures into ``figures``, linked from
+    ``doc``) and the ``bench`` block of ``readme``; return the block's lines."""
+    if figures is not None and board.tasks and board.rank["score"]:
+        figures.mkdir(parents=True, exist_ok=True)
+        for task in board.tasks:
+            curves_figure(board, task, figures)
+        ranks_figure(board, figures)
+    link = ""
+    if figures is not None:
+        rel = os.path.relpath(figures.parent, doc.parent)
+        link = "" if rel == "." else rel + "/"
+    lines = board_lines(board, figures, link)
+    write_block(doc, "leaderboard", ["", *lines, ""])
+    if readme is not None:
+        write_block(readme, "bench", ["", *headline(board), ""])
+    return lines

@@ -1,0 +1,228 @@
+"""The benchmark's leaderboard: accuracy against samples, per task, ranked across tasks.
+
+For every task of a suite (``glx.study.suite``) and every entry (a method, or a method
+with a setting), from the entry's complete run dirs:
+
+* **Curves.** At every iteration ``i >= 1`` a run's error ÷ random: the mean over the
+  GP-state dimensions of its RMSE at ``i`` divided by random actions' mean *final* RMSE
+  on that dimension (one fixed denominator per task and measure, so a curve falls as the
+  model learns and 1 is where random actions end). Four measures: one-step and long-term
+  prediction on the paper's evaluation box (eqs. 20, 23), and the same on states the
+  system really visits (``glx.evaluation.reachable``).
+* **Areas.** The mean of a curve over the iterations (each iteration adds the same number
+  of samples, so this is the area under the curve per sample): low where a method learns
+  early as well as well. A run's **score** on a task is the mean of its one-step and
+  long-term areas; its **reachable score** the same on the visited states.
+* **Ranks.** Per task the entries ordered by their mean score over seeds (ties share the
+  mean of their places); the **mean rank** over the tasks orders the leaderboard.
+* **Tests.** The leader (the lowest mean rank) against every other entry on every task:
+  one-sided paired Wilcoxon signed-rank over the seeds both have (a seed's runs share
+  their initial data), Holm's correction over the whole table.
+* **Beside them.** The final one-step negative log predictive density (mean over
+  dimensions; lower is better; it rewards a calibrated variance as well as an accurate
+  mean) on both sets, and the median in-loop seconds of a run; per task, how many pairs
+  of entries each score tells apart (``separation``): the question whether the visited
+  states separate methods where the paper's box does not.
+
+``glx.study.bench`` writes them into ``docs/benchmark.md``, its figures and the README.
+"""
+
+from __future__ import annotations
+
+import statistics
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from glx.methods.catalog import field_methods
+from glx.outputs import Record, RunDir
+from glx.study.stats import ALPHA, holm, paired
+from glx.study.suite import BASELINE, Entry, Suite, Task
+
+#: the measures of a curve: name -> the record's per-dimension RMSE family
+MEASURES = {"one-step": "onestep_rmse", "long-term": "longterm_rmse",
+            "reachable one-step": "reachable_onestep_rmse",
+            "reachable long-term": "reachable_longterm_rmse"}
+#: a score: the measures it averages
+SCORES = {"score": ("one-step", "long-term"),
+          "reachable": ("reachable one-step", "reachable long-term")}
+NLPD = {"nlpd": "onestep_nlpd", "reachable nlpd": "reachable_onestep_nlpd"}
+
+
+@dataclass
+class Result:
+    """One entry on one task: per seed, its curves, areas, scores, NLPD and seconds."""
+
+    samples: list[int] = field(default_factory=list)
+    curves: dict[str, dict[int, list[float]]] = field(default_factory=dict)
+    seconds: dict[int, float] = field(default_factory=dict)
+    nlpd: dict[str, dict[int, float]] = field(default_factory=dict)
+
+    @property
+    def seeds(self) -> list[int]:
+        return sorted(self.seconds)
+
+    def area(self, measure: str) -> dict[int, float]:
+        """``{seed: the mean of its curve over the iterations}``."""
+        return {s: statistics.fmean(c) for s, c in self.curves.get(measure, {}).items()}
+
+    def score(self, name: str = "score") -> dict[int, float]:
+        """``{seed: the mean of the areas of SCORES[name]}``; the seeds with all of them."""
+        areas = [self.area(m) for m in SCORES[name]]
+        seeds = set.intersection(*(set(a) for a in areas))
+        return {s: statistics.fmean(a[s] for a in areas) for s in sorted(seeds)}
+
+
+def complete_records(runs: Path, method: str, seeds: Sequence[int]) -> dict[int, list[Record]]:
+    """``{seed: records}`` of the complete ``<method>_seed<k>`` run dirs among ``seeds``."""
+    out = {}
+    for seed in seeds:
+        run = RunDir(Path(runs) / f"{method}_seed{seed}")
+        if run.is_complete():
+            out[seed] = run.records()
+    return out
+
+
+def _dims_mean(values: Mapping[str, float], base: Mapping[str, float]) -> float:
+    return statistics.fmean(values[d] / base[d] for d in base)
+
+
+def task_results(results: Path, task: Task, entries: Sequence[Entry]) -> dict[str, Result]:
+    """``{entry name: Result}`` of one task, for the entries that have complete runs; ``{}``
+    without complete random runs (the denominators)."""
+    runs = {e.name: complete_records(e.runs(results, task), e.method, task.seeds)
+            for e in entries}
+    rnd = runs.get(BASELINE) or {}
+    if not rnd:
+        return {}
+    base = {}
+    for measure, family in MEASURES.items():
+        finals = [getattr(r[-1], family) for r in rnd.values()]
+        if all(finals):
+            base[measure] = {d: statistics.fmean(f[d] for f in finals) for d in finals[0]}
+    out = {}
+    for name, by_seed in runs.items():
+        if not by_seed:
+            continue
+        res = Result()
+        for seed, records in by_seed.items():
+            scored = [r for r in records if r.iteration >= 1]
+            res.samples = [r.n_samples for r in scored]
+            res.seconds[seed] = sum(r.in_loop_seconds for r in records)
+            for measure, b in base.items():
+                if all(getattr(r, MEASURES[measure]) for r in scored):
+                    res.curves.setdefault(measure, {})[seed] = [
+                        _dims_mean(getattr(r, MEASURES[measure]), b) for r in scored]
+            for key, family in NLPD.items():
+                final = getattr(scored[-1], family)
+                if final:
+                    res.nlpd.setdefault(key, {})[seed] = statistics.fmean(final.values())
+        out[name] = res
+    return out
+
+
+def ranks(means: Mapping[str, float]) -> dict[str, float]:
+    """Places 1, 2, ... by ascending value; tied values share the mean of their places."""
+    order = sorted(means, key=means.__getitem__)
+    out, i = {}, 0
+    while i < len(order):
+        j = i
+        while j + 1 < len(order) and means[order[j + 1]] == means[order[i]]:
+            j += 1
+        for k in range(i, j + 1):
+            out[order[k]] = (i + j) / 2 + 1
+        i = j + 1
+    return out
+
+
+@dataclass
+class Board:
+    """A suite's leaderboard: every task's results, the ranks and the mean ranks."""
+
+    suite: Suite
+    results: dict[str, dict[str, Result]]  # task -> entry -> Result
+    rank: dict[str, dict[str, float]]  # score name -> entry -> mean rank
+    task_ranks: dict[str, dict[str, dict[str, float]]]  # score name -> task -> entry -> rank
+
+    @property
+    def tasks(self) -> list[str]:
+        return [t.name for t in self.suite.tasks if self.results.get(t.name)]
+
+    def order(self, score: str = "score") -> list[str]:
+        """The entries ranked on every task, best mean rank first."""
+        return sorted(self.rank[score], key=self.rank[score].__getitem__)
+
+    def mean_score(self, task: str, entry: str, score: str = "score") -> float | None:
+        res = self.results[task].get(entry)
+        values = res.score(score) if res else {}
+        return statistics.fmean(values.values()) if values else None
+
+
+def leaderboard(suite: Suite, results: Path) -> Board:
+    """Read every task's runs and rank the entries (the module docstring)."""
+    per_task = {t.name: task_results(results, t, suite.entries) for t in suite.tasks}
+    board = Board(suite, per_task, {}, {})
+    for score in SCORES:
+        board.task_ranks[score] = {}
+        for task in board.tasks:
+            means = {e.name: board.mean_score(task, e.name, score) for e in suite.entries}
+            board.task_ranks[score][task] = ranks({k: v for k, v in means.items()
+                                                   if v is not None})
+        ranked = [t for t in board.tasks if board.task_ranks[score][t]]
+        entries = [e.name for e in suite.entries
+                   if ranked and all(e.name in board.task_ranks[score][t] for t in ranked)]
+        board.rank[score] = {e: statistics.fmean(board.task_ranks[score][t][e] for t in ranked)
+                             for e in entries}
+    return board
+
+
+def leader_tests(board: Board, score: str = "score"
+                 ) -> list[tuple[str, str, int, int, float, float, float]]:
+    """The leader against every other entry on every task: ``(task, other, seeds, leader
+    wins, better by, p, Holm's p)``."""
+    order = board.order(score)
+    if not order:
+        return []
+    leader, rows = order[0], []
+    for task in board.tasks:
+        mine = board.results[task][leader].score(score)
+        for other in order[1:]:
+            test = paired(mine, board.results[task][other].score(score))
+            rows.append((task, other, test.seeds, test.wins, test.better_by, test.p))
+    adjusted = holm([r[-1] for r in rows])
+    return [(*r, a) for r, a in zip(rows, adjusted, strict=True)]
+
+
+def against_field(board: Board, score: str = "score") -> dict[str, tuple[int, int, int]]:
+    """Per entry of glx's own (neither random nor one of the field's methods): on how many
+    tasks its mean score is below every field method's, on how many it is better than every
+    one at one-sided paired p < ALPHA, of how many tasks."""
+    field_entries = [e.name for e in board.suite.entries if e.method in field_methods()
+                     and e.setting is None and e.name in board.rank[score]]
+    out = {}
+    for entry in board.order(score):
+        if entry == BASELINE or entry in field_entries or not field_entries:
+            continue
+        lower = significant = 0
+        for task in board.tasks:
+            mine = board.results[task][entry].score(score)
+            means = {f: board.mean_score(task, f, score) for f in field_entries}
+            lower += all(statistics.fmean(mine.values()) < m for m in means.values())
+            significant += all(paired(mine, board.results[task][f].score(score)).p < ALPHA
+                               for f in field_entries)
+        out[entry] = (lower, significant, len(board.tasks))
+    return out
+
+
+def separation(board: Board, task: str, score: str = "score") -> tuple[int, int, int]:
+    """How well a score tells a task's entries apart: of all pairs of entries, how many
+    differ at two-sided paired Wilcoxon p < ALPHA, uncorrected and after Holm's correction
+    over the pairs; and the number of pairs."""
+    names = [e for e in board.results[task] if board.results[task][e].score(score)]
+    ps = []
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            test = paired(board.results[task][a].score(score),
+                          board.results[task][b].score(score))
+            ps.append(min(1.0, 2 * min(test.p, test.p_opposite)))
+    return (sum(p < ALPHA for p in ps), sum(p < ALPHA for p in holm(ps)), len(ps))

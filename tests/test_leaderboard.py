@@ -1,0 +1,187 @@
+"""The benchmark: its suite files, its driver's resume logic, and the leaderboard rebuilt
+from a small committed sweep (tests/data/bench/: 2 tasks × 4 entries × 3 seeds, two
+iterations each) with one task's ranks and one entry's mean rank recomputed by hand from
+the runs' metrics.jsonl."""
+
+from __future__ import annotations
+
+import json
+import statistics
+from pathlib import Path
+
+import pytest
+
+from glx.methods.catalog import field_methods, paper_methods
+from glx.study import leaderboard as lb
+from glx.study import sweep
+from glx.study.__main__ import main as study_main
+from glx.study.runs import SETTINGS
+from glx.study.stats import holm
+from glx.study.suite import Entry, load_suite
+
+DATA = Path(__file__).parent / "data" / "bench"
+SUITE, RUNS = DATA / "suite.yaml", DATA / "runs"
+
+
+@pytest.fixture(scope="module")
+def board() -> lb.Board:
+    return lb.leaderboard(load_suite(SUITE, check=False), RUNS)
+
+
+def _records(task: str, entry: str, seed: int) -> list[dict]:
+    method, _, setting = entry.partition("+")
+    path = RUNS / task / (f"runs_{setting}" if setting else "runs") / f"{method}_seed{seed}"
+    return [json.loads(line) for line in (path / "metrics.jsonl").read_text().splitlines()]
+
+
+def _score_by_hand(task: str, entry: str, seeds=(0, 1, 2)) -> float:
+    """The mean over seeds of (one-step area + long-term area) / 2, every step written out."""
+    scores = []
+    for seed in seeds:
+        areas = []
+        for family in ("onestep_rmse", "longterm_rmse"):
+            finals = [_records(task, "random", s)[-1][family] for s in seeds]
+            base = {d: sum(f[d] for f in finals) / len(finals) for d in finals[0]}
+            curve = [sum(r[family][d] / base[d] for d in base) / len(base)
+                     for r in _records(task, entry, seed) if r["iteration"] >= 1]
+            areas.append(sum(curve) / len(curve))
+        scores.append((areas[0] + areas[1]) / 2)
+    return sum(scores) / len(scores)
+
+
+def test_the_ranks_of_one_task_and_a_mean_rank_by_hand(board):
+    entries = ["random", "sepa", "greedy", "sepa+closed"]
+    for task in ("double_integrator", "pendulum"):
+        by_hand = {e: _score_by_hand(task, e) for e in entries}
+        for e in entries:  # the same sums in another order: a few ulps apart at most
+            assert board.mean_score(task, e) == pytest.approx(by_hand[e], rel=1e-12)
+        order = sorted(entries, key=by_hand.__getitem__)
+        assert [board.task_ranks["score"][task][e] for e in order] == [1, 2, 3, 4]
+    # greedy: 3rd on the double integrator, 1st on the pendulum (by the sums above)
+    mine = [sorted(entries, key=lambda e, t=t: _score_by_hand(t, e)).index("greedy") + 1
+            for t in ("double_integrator", "pendulum")]
+    assert board.rank["score"]["greedy"] == pytest.approx(statistics.fmean(mine))
+    assert board.order()[-1] == "random"  # every method beats random on both tasks here
+
+
+def test_ranks_share_places_on_ties():
+    assert lb.ranks({"a": 1.0, "b": 2.0, "c": 2.0, "d": 3.0}) == {
+        "a": 1, "b": 2.5, "c": 2.5, "d": 4}
+    assert lb.ranks({"x": 0.5}) == {"x": 1} and lb.ranks({}) == {}
+
+
+def test_the_leader_is_tested_against_everyone_with_holm(board):
+    tests = lb.leader_tests(board)
+    leader = board.order()[0]
+    assert {(t, o) for t, o, *_ in tests} == {
+        (t, o) for t in board.tasks for o in board.order()[1:]}
+    ps = [row[5] for row in tests]
+    # three seeds, every gain of one sign: the smallest one-sided Wilcoxon p is 1/8
+    assert min(ps) >= 1 / 8 - 1e-12
+    assert [row[6] for row in tests] == pytest.approx(holm(ps))
+    assert all(o != leader for _, o, *_ in tests)
+
+
+def test_the_areas_are_means_of_the_curves(board):
+    res = board.results["pendulum"]["sepa"]
+    for seed in res.seeds:
+        curve = res.curves["reachable one-step"][seed]
+        assert res.area("reachable one-step")[seed] == pytest.approx(statistics.fmean(curve))
+        assert len(curve) == 2  # iterations 1 and 2
+    assert res.samples == [24, 36]
+    one = res.area("one-step")
+    assert res.score()[0] == pytest.approx((one[0] + res.area("long-term")[0]) / 2)
+
+
+def test_the_command_rebuilds_the_leaderboard_and_the_figures(tmp_path):
+    doc, readme = tmp_path / "benchmark.md", tmp_path / "README.md"
+    doc.write_text("# B\n<!-- leaderboard:begin -->\n<!-- leaderboard:end -->\nrest\n")
+    readme.write_text("<!-- bench:begin -->\n<!-- bench:end -->\n")
+    figures = tmp_path / "bench"
+    assert study_main(["bench", "--suite", str(SUITE), "--results", str(RUNS),
+                       "--only-board", "--doc", str(doc), "--figures", str(figures),
+                       "--readme", str(readme)]) == 0
+    text = doc.read_text()
+    assert "| sepa+closed |" in text and "### Mean ranks" in text and text.endswith("rest\n")
+    assert "![curves, pendulum](bench/pendulum.png)" in text
+    assert {p.name for p in figures.iterdir()} == {"double_integrator.png", "pendulum.png",
+                                                   "ranks.png"}
+    assert "| 1 |" in readme.read_text()
+
+
+def test_the_driver_runs_only_the_seeds_not_finished(monkeypatch):
+    calls = []
+    monkeypatch.setattr(sweep.subprocess, "run", lambda cmd, **kw: calls.append(cmd))
+    suite = load_suite(SUITE, check=False)
+    assert sweep.run_bench(suite, RUNS) == 0 and calls == []  # all done
+    more = load_suite(SUITE, ["seeds=4"], tasks=["pendulum"], methods=["random", "sepa+closed"],
+                      check=False)
+    assert sweep.run_bench(more, RUNS) == 2  # the mock runs nothing: both cells unfinished
+    first = calls[0]
+    assert "seed=3" in first and "system.task=pendulum/swingup" in first
+    assert f"hydra.sweep.dir={RUNS / 'pendulum' / 'runs'}" in first
+    assert SETTINGS["closed"] in calls[1] and "method=sepa" in calls[1]
+    assert f"hydra.sweep.dir={RUNS / 'pendulum' / 'runs_closed'}" in calls[1]
+
+
+def test_the_default_suite_covers_the_issue():
+    suite = load_suite("default", check=False)
+    systems = [next(o.split("=")[1] for o in t.overrides if o.startswith("system="))
+               for t in suite.tasks]
+    assert len(suite.tasks) >= 8 and systems.count("dmc") >= 5
+    assert {"cartpole", "reacher2", "reacher3"} <= set(systems)
+    names = {e.name for e in suite.entries}
+    assert {"random", *paper_methods(), *field_methods(), "reach", "mi"} <= names
+    assert all(t.why for t in suite.tasks)
+    paper = [t for t in suite.tasks if t.name in ("cartpole", "reacher2", "reacher3")]
+    assert all(len(t.seeds) == 20 for t in paper) and all(len(t.seeds) >= 10
+                                                          for t in suite.tasks)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"tasks": ["nope"]}, "task 'nope': not in suite"),
+    ({"methods": ["random", "sepo"]}, "method 'sepo': no such method"),
+    ({"methods": ["random", "sepa+open"]}, "no such setting 'open'; one of delta"),
+    ({"methods": ["sepa"]}, "methods must include 'random'"),
+    ({"sets": ["seeds=0"]}, "seeds must be a count >= 1"),
+    ({"sets": ["tasks.pendulum.overrides=[method=sepa]"]}, "a task sets no method or seed"),
+    ({"sets": ["methods=["]}, "suite suite.yaml: "),
+])
+def test_bad_suites_are_one_line_errors(kwargs, message):
+    with pytest.raises(ValueError, match=message.replace("(", r"\(")) as err:
+        load_suite(SUITE, check=False, **kwargs)
+    assert "\n" not in str(err.value)
+
+
+def test_a_task_is_built_before_any_run():
+    with pytest.raises(ValueError, match="tasks.double_integrator: .*n_iter must be a positive"):
+        load_suite(SUITE, ["tasks.double_integrator.overrides=[system=double_integrator,"
+                           "n_iter=0]"], tasks=["double_integrator"], methods=["random"])
+    with pytest.raises(ValueError, match="tasks.double_integrator: system=nope: no such option"):
+        load_suite(SUITE, ["tasks.double_integrator.overrides=[system=nope]"],
+                   tasks=["double_integrator"], methods=["random"])
+
+
+def test_an_entry_names_its_runs():
+    entry = Entry.parse("iglob+closed")
+    assert (entry.method, entry.setting) == ("iglob", "closed")
+    assert entry.overrides == ["method=iglob", SETTINGS["closed"]]
+    task = load_suite(SUITE, check=False).tasks[0]
+    assert entry.run_dir(Path("r"), task, 4) == Path("r/double_integrator/runs_closed/iglob_seed4")
+
+
+def test_separation_counts_the_pairs_told_apart(board):
+    told, told_holm, pairs = lb.separation(board, "pendulum")
+    assert pairs == 6  # 4 entries
+    # three seeds: no two-sided Wilcoxon p can fall below 2/8, so none is told apart
+    assert told == told_holm == 0
+    # six seeds, one entry lower on every one: two-sided p = 2/2^6 = 0.031 < 0.05
+    def result(offset):
+        res = lb.Result(samples=[1])
+        for m in ("one-step", "long-term"):
+            res.curves[m] = {s: [1.0 + offset + 0.01 * s] for s in range(6)}
+        res.seconds = {s: 1.0 for s in range(6)}
+        return res
+    fake = lb.Board(board.suite, {"t": {"a": result(0.0), "b": result(0.1),
+                                        "c": result(0.1)}}, {}, {})
+    assert lb.separation(fake, "t") == (2, 0, 3)  # a-b, a-c; Holm: 3 x 0.031 > 0.05
