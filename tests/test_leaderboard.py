@@ -185,3 +185,18 @@ def test_separation_counts_the_pairs_told_apart(board):
     fake = lb.Board(board.suite, {"t": {"a": result(0.0), "b": result(0.1),
                                         "c": result(0.1)}}, {}, {})
     assert lb.separation(fake, "t") == (2, 0, 3)  # a-b, a-c; Holm: 3 x 0.031 > 0.05
+
+
+def test_an_entry_missing_on_a_task_is_not_ranked(tmp_path, board):
+    import shutil
+
+    shutil.copytree(RUNS, tmp_path / "runs")
+    for d in (tmp_path / "runs" / "pendulum" / "runs").glob("greedy_seed*"):
+        shutil.rmtree(d)
+    cut = lb.leaderboard(load_suite(SUITE, check=False), tmp_path / "runs")
+    assert "greedy" not in cut.rank["score"] and "greedy" in cut.results["double_integrator"]
+    # the others' places on the double integrator are among themselves: 1..3
+    assert sorted(cut.task_ranks["score"]["double_integrator"].values()) == [1, 2, 3]
+    full = board.task_ranks["score"]["double_integrator"]
+    kept = sorted((e for e in full if e != "greedy"), key=full.__getitem__)
+    assert [cut.task_ranks["score"]["double_integrator"][e] for e in kept] == [1, 2, 3]

@@ -30,28 +30,30 @@ def _median(values: Mapping[int, float]) -> float | None:
     return statistics.median(values.values()) if values else None
 
 
+def _mean(values: Mapping[int, float]) -> float | None:
+    return statistics.fmean(values.values()) if values else None
+
+
 def task_table(board: Board, task: str) -> list[str]:
     """One task's rows: every entry's seeds, areas, scores, NLPD, seconds and ranks."""
     rows = ["| entry | seeds | one-step area | long-term area | score (rank) | reachable "
             "one-step | reachable long-term | reachable score (rank) | NLPD | reachable NLPD "
             "| s per run |", "|---|---|---|---|---|---|---|---|---|---|---|"]
-    def mean(values: Mapping[int, float]) -> float | None:
-        return statistics.fmean(values.values()) if values else None
 
     def ranked(res: Result, entry: str, score: str) -> str:
-        place = board.task_ranks[score][task].get(entry)
-        return _fmt(mean(res.score(score))) + (f" ({place:g})" if place else "")
+        place = board.task_ranks[score].get(task, {}).get(entry)
+        return _fmt(_mean(res.score(score))) + (f" ({place:g})" if place else "")
 
-    for entry in sorted(board.results[task], key=lambda e: board.task_ranks["score"][task]
+    for entry in sorted(board.results[task], key=lambda e: board.task_ranks["score"].get(task, {})
                         .get(e, float("inf"))):
         res = board.results[task][entry]
-        rows.append(f"| {entry} | {len(res.seeds)} | {_fmt(mean(res.area('one-step')))} | "
-                    f"{_fmt(mean(res.area('long-term')))} | {ranked(res, entry, 'score')} | "
-                    f"{_fmt(mean(res.area('reachable one-step')))} | "
-                    f"{_fmt(mean(res.area('reachable long-term')))} | "
+        rows.append(f"| {entry} | {len(res.seeds)} | {_fmt(_mean(res.area('one-step')))} | "
+                    f"{_fmt(_mean(res.area('long-term')))} | {ranked(res, entry, 'score')} | "
+                    f"{_fmt(_mean(res.area('reachable one-step')))} | "
+                    f"{_fmt(_mean(res.area('reachable long-term')))} | "
                     f"{ranked(res, entry, 'reachable')} | "
-                    f"{_fmt(mean(res.nlpd.get('nlpd', {})))} | "
-                    f"{_fmt(mean(res.nlpd.get('reachable nlpd', {})))} | "
+                    f"{_fmt(_mean(res.nlpd.get('nlpd', {})))} | "
+                    f"{_fmt(_mean(res.nlpd.get('reachable nlpd', {})))} | "
                     f"{_fmt(_median(res.seconds))} |")
     return rows
 

@@ -159,20 +159,23 @@ class Board:
 
 
 def leaderboard(suite: Suite, results: Path) -> Board:
-    """Read every task's runs and rank the entries (the module docstring)."""
+    """Read every task's runs and rank the entries (the module docstring).
+
+    Only the entries with a score on every task that has runs are ranked, each task's
+    ranks among them alone, so that every mean rank is over the same tasks and the same
+    competitors; the others appear in their tasks' tables without a place.
+    """
     per_task = {t.name: task_results(results, t, suite.entries) for t in suite.tasks}
     board = Board(suite, per_task, {}, {})
     for score in SCORES:
-        board.task_ranks[score] = {}
-        for task in board.tasks:
-            means = {e.name: board.mean_score(task, e.name, score) for e in suite.entries}
-            board.task_ranks[score][task] = ranks({k: v for k, v in means.items()
-                                                   if v is not None})
-        ranked = [t for t in board.tasks if board.task_ranks[score][t]]
-        entries = [e.name for e in suite.entries
-                   if ranked and all(e.name in board.task_ranks[score][t] for t in ranked)]
-        board.rank[score] = {e: statistics.fmean(board.task_ranks[score][t][e] for t in ranked)
-                             for e in entries}
+        means = {t: {e.name: board.mean_score(t, e.name, score) for e in suite.entries}
+                 for t in board.tasks}
+        scored = [t for t in board.tasks if any(v is not None for v in means[t].values())]
+        common = [e.name for e in suite.entries
+                  if scored and all(means[t][e.name] is not None for t in scored)]
+        board.task_ranks[score] = {t: ranks({e: means[t][e] for e in common}) for t in scored}
+        board.rank[score] = {e: statistics.fmean(board.task_ranks[score][t][e] for t in scored)
+                             for e in common}
     return board
 
 
