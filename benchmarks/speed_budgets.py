@@ -57,7 +57,7 @@ def summary(out: Path) -> list[str]:
             "(p < 0.05) | after Holm |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for system in SYSTEMS:
         base_runs = runs_dir(out / "base", system)
-        for name, (methods, overrides) in VARIANTS.items():
+        for name, (methods, _) in VARIANTS.items():
             runs = runs_dir(out / name, system)
             for method in methods:
                 a, b = complete_runs(base_runs, method), complete_runs(runs, method)

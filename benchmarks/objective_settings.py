@@ -1,0 +1,185 @@
+"""Closed-loop intervals, ``mi`` with delta targets, and the objectives' settings, measured.
+
+    python benchmarks/objective_settings.py --runs DIR [--jobs 2]
+    python benchmarks/objective_settings.py --runs DIR --report-only
+
+Three experiments, each through ``python -m glx.study run`` (resumable) into ``DIR``, and
+``benchmarks/results/objective_settings.md``:
+
+1. **The re-plan interval** ``execution.replan_every=k`` on the cart-pole (seeds 0-19,
+   Sepa, iGlob, reach): k = 5 and 20 here; k = 10 and open loop are the study's own runs
+   (``results/cartpole/runs_closed``, ``results/cartpole/runs``).
+2. **``mi`` with delta targets on the cart-pole** (seeds 0-19), where the study found it
+   worse than each of the paper's methods with the same model: a reference set of 1024
+   points instead of 256 (too coarse for the delta outputs?), 800 L-BFGS-B iterations
+   instead of 200 (restarts that stop early?), a reference set drawn per run seed
+   instead of the fixed one (one unlucky set?); against the study's ``runs_delta``.
+3. **The objectives' settings** on seeds of their own (500-509; cart-pole and 3-link
+   reacher): a planning noise floor (``method.noise_floor=0.01``) for info, mi and reach;
+   mi's reference set per run seed; imspe's fixed (4242) and redrawn each iteration
+   against its default per-seed set; reach's segment conditioned on its first M steps
+   (``objective=logdet_given_prefix``).
+
+Every number is the study's error ÷ random (``glx.study.stats``: final RMSE per dimension
+over the default model's random runs, averaged), and every comparison a one-sided paired
+Wilcoxon test over the seeds both sides have, both ways.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+from glx.study.runs import complete_runs, runs_dir
+from glx.study.stats import FAMILIES, error_ratios, paired, random_baseline
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "results"
+PAPER = ("sepa", "info", "glob", "iglob")
+#: name -> (systems, seeds, methods, setting, overrides)
+RUNS = {
+    "k5": (("cartpole",), "0-19", ("sepa", "iglob", "reach"), None,
+           ("execution.replan_every=5",)),
+    "k20": (("cartpole",), "0-19", ("sepa", "iglob", "reach"), None,
+            ("execution.replan_every=20",)),
+    "mi_r1024": (("cartpole",), "0-19", ("mi",), "delta", ("method.n_reference=1024",)),
+    "mi_maxiter800": (("cartpole",), "0-19", ("mi",), "delta", ("planner.maxiter=800",)),
+    "mi_seeded": (("cartpole",), "0-19", ("mi",), "delta", ("method.reference_seed=${seed}",)),
+    "settings_base": (("cartpole", "reacher3"), "500-509", ("random", "info", "mi", "reach",
+                                                            "imspe"), None, ()),
+    "settings_floor": (("cartpole", "reacher3"), "500-509", ("info", "mi", "reach"), None,
+                       ("method.noise_floor=0.01",)),
+    "settings_seeded": (("cartpole", "reacher3"), "500-509", ("mi",), None,
+                        ("method.reference_seed=${seed}",)),
+    "settings_fixed": (("cartpole", "reacher3"), "500-509", ("imspe",), None,
+                       ("method.reference_seed=4242",)),
+    "settings_redraw": (("cartpole", "reacher3"), "500-509", ("imspe",), None,
+                        ("method.redraw=true",)),
+    "settings_prefix": (("cartpole", "reacher3"), "500-509", ("reach",), None,
+                        ("method.objective=logdet_given_prefix",)),
+}
+
+
+def run(out: Path, jobs: int) -> None:
+    for name, (systems, seeds, methods, setting, overrides) in RUNS.items():
+        cmd = [sys.executable, "-m", "glx.study", "run", *systems, "--seeds", seeds,
+               "--methods", *methods, "--results", str(out / name), "--only-runs",
+               "--jobs", str(jobs), *(["--setting", setting] if setting else []),
+               "--override", "progress=false", *overrides]
+        subprocess.run(cmd, cwd=ROOT, check=False)
+
+
+def ratios(runs: Path, method: str, base: dict[str, dict[str, float]]
+           ) -> dict[str, dict[int, float]]:
+    """``{family: {seed: error ÷ random}}`` of one method's complete runs."""
+    done = complete_runs(runs, method)
+    return {f: error_ratios({s: getattr(r[-1], f) for s, r in done.items()}, base[f])
+            for f in FAMILIES}
+
+
+def baseline(runs: Path) -> dict[str, dict[str, float]] | None:
+    rnd = complete_runs(runs, "random")
+    if not rnd:
+        return None
+    return {f: random_baseline({s: getattr(r[-1], f) for s, r in rnd.items()}) for f in FAMILIES}
+
+
+def _mean(values: dict[int, float]) -> str:
+    return f"{statistics.fmean(values.values()):.3g}" if values else "–"
+
+
+def versus(rows: list[str], label: str, mine: dict[str, dict[int, float]],
+           other: dict[str, dict[int, float]], other_label: str) -> None:
+    """Rows of "``label`` better than ``other_label``" on both errors."""
+    for f, name in zip(FAMILIES, ("one-step", "long-term"), strict=True):
+        if not mine[f] or not other[f]:
+            continue
+        t = paired(mine[f], other[f])
+        rows.append(f"| {label} | {other_label} | {name} | {t.seeds} | {_mean(mine[f])} | "
+                    f"{_mean(other[f])} | {t.wins} | {t.p:.2g} | {t.p_opposite:.2g} |")
+
+
+HEADER = ["| variant | against | error | seeds | variant's error ÷ random | other's | "
+          "variant better on | p (variant better) | p (other better) |",
+          "|---|---|---|---|---|---|---|---|---|"]
+
+
+def interval_section(out: Path) -> list[str]:
+    base = baseline(runs_dir(RESULTS, "cartpole"))
+    if base is None:
+        return []
+    rows = list(HEADER)
+    for m in ("sepa", "iglob", "reach"):
+        open_loop = ratios(runs_dir(RESULTS, "cartpole"), m, base)
+        for label, runs in (("k=5", runs_dir(out / "k5", "cartpole")),
+                            ("k=10", runs_dir(RESULTS, "cartpole", "closed")),
+                            ("k=20", runs_dir(out / "k20", "cartpole"))):
+            versus(rows, f"{m}, {label}", ratios(runs, m, base), open_loop, f"{m}, open loop")
+    return ["## 1. The re-plan interval on the cart-pole", "",
+            "Seeds 0-19; k = 10 and open loop are the study's runs.", "", *rows, ""]
+
+
+def mi_delta_section(out: Path) -> list[str]:
+    base = baseline(runs_dir(RESULTS, "cartpole"))
+    if base is None:
+        return []
+    delta = runs_dir(RESULTS, "cartpole", "delta")
+    rows = list(HEADER)
+    study_mi = ratios(delta, "mi", base)
+    paper = {p: ratios(delta, p, base) for p in PAPER}
+    for name in ("mi_r1024", "mi_maxiter800", "mi_seeded"):
+        mine = ratios(runs_dir(out / name, "cartpole", "delta"), "mi", base)
+        versus(rows, name, mine, study_mi, "mi (study)")
+        for p in PAPER:
+            versus(rows, name, mine, paper[p], p)
+    for p in PAPER:
+        versus(rows, "mi (study)", study_mi, paper[p], p)
+    return ["## 2. `mi` with `model.target=delta` on the cart-pole", "",
+            "Seeds 0-19, every side with delta targets, on the default model's random scale.",
+            "", *rows, ""]
+
+
+def settings_section(out: Path) -> list[str]:
+    lines = ["## 3. The objectives' settings", "", "Seeds 500-509, against the defaults.", ""]
+    pairs = [("settings_floor", m, "noise_floor=0.01") for m in ("info", "mi", "reach")]
+    pairs += [("settings_seeded", "mi", "reference per seed"),
+              ("settings_fixed", "imspe", "reference fixed (4242)"),
+              ("settings_redraw", "imspe", "reference redrawn"),
+              ("settings_prefix", "reach", "logdet_given_prefix")]
+    for system in ("cartpole", "reacher3"):
+        base = baseline(runs_dir(out / "settings_base", system))
+        if base is None:
+            continue
+        rows = list(HEADER)
+        for name, m, label in pairs:
+            versus(rows, f"{m}, {label}", ratios(runs_dir(out / name, system), m, base),
+                   ratios(runs_dir(out / "settings_base", system), m, base), f"{m}, default")
+        lines += [f"### {system}", "", *rows, ""]
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", type=Path, required=True)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--report-only", action="store_true")
+    parser.add_argument("--intro", type=Path, help="findings (markdown) put above the tables")
+    parser.add_argument("--results", type=Path,
+                        default=ROOT / "benchmarks/results/objective_settings.md")
+    args = parser.parse_args()
+    if not args.report_only:
+        run(args.runs, args.jobs)
+    intro = args.intro.read_text().rstrip().splitlines() if args.intro else []
+    lines = ["# Closed-loop intervals, mi with delta targets, the objectives' settings", "",
+             f"`python benchmarks/objective_settings.py --runs {args.runs}` (two runs at a time "
+             "on this 2-core machine).", "", *intro, "", *interval_section(args.runs),
+             *mi_delta_section(args.runs), *settings_section(args.runs)]
+    args.results.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
