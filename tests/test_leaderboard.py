@@ -106,7 +106,8 @@ def test_the_command_rebuilds_the_leaderboard_and_the_figures(tmp_path):
     assert "![curves, pendulum](bench/pendulum.png)" in text
     assert {p.name for p in figures.iterdir()} == {"double_integrator.png", "pendulum.png",
                                                    "ranks.png"}
-    assert "| 1 |" in readme.read_text()
+    front = readme.read_text()
+    assert "| 1 |" in front and "![ranks per task](bench/ranks.png)" in front
 
 
 def test_the_driver_runs_only_the_seeds_not_finished(monkeypatch):

@@ -206,15 +206,16 @@ def board_lines(board: Board, figures: Path | None, link: str = "") -> list[str]
     return lines
 
 
-def headline(board: Board, top: int = 5) -> list[str]:
-    """The README's lines: the top of the mean ranks."""
+def headline(board: Board, top: int = 5, figure: str | None = None) -> list[str]:
+    """The README's lines: the top of the mean ranks, then the ranks ``figure`` (a link)."""
     order = board.order()
     if not order:
         return []
-    return [f"| place | method | mean rank over {len(board.tasks)} tasks | reachable |",
-            "|---|---|---|---|",
-            *(f"| {i + 1} | {e} | {board.rank['score'][e]:.2f} | "
-              f"{_fmt(board.rank['reachable'].get(e))} |" for i, e in enumerate(order[:top]))]
+    lines = [f"| place | method | mean rank over {len(board.tasks)} tasks | reachable |",
+             "|---|---|---|---|",
+             *(f"| {i + 1} | {e} | {board.rank['score'][e]:.2f} | "
+               f"{_fmt(board.rank['reachable'].get(e))} |" for i, e in enumerate(order[:top]))]
+    return lines + ([] if figure is None else ["", f"![ranks per task]({figure})"])
 
 
 def write_leaderboard(board: Board, doc: Path, figures: Path | None,
@@ -233,5 +234,8 @@ def write_leaderboard(board: Board, doc: Path, figures: Path | None,
     lines = board_lines(board, figures, link)
     write_block(doc, "leaderboard", ["", *lines, ""])
     if readme is not None:
-        write_block(readme, "bench", ["", *headline(board), ""])
+        ranks = figures / "ranks.png" if figures is not None else None
+        figure = (os.path.relpath(ranks, readme.parent)
+                  if ranks is not None and ranks.is_file() else None)
+        write_block(readme, "bench", ["", *headline(board, figure=figure), ""])
     return lines
