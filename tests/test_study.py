@@ -62,6 +62,21 @@ def test_paired_is_scipys_wilcoxon_and_the_exact_small_case():
         wilcoxon(gains).pvalue)
 
 
+def test_standing_says_ahead_behind_or_level_by_the_paired_tests():
+    from glx.study.beyond import standing
+
+    # five seeds each: 'mi' lower than 'sepa' on every seed (exact one-sided p = 1/32),
+    # higher than 'info' on every seed, tied in sign with 'glob' (alternating gains)
+    mi = {s: 1.0 + s for s in range(5)}
+    t = {"one-step": {"mi": mi, "sepa": {s: v + 0.1 * (s + 1) for s, v in mi.items()},
+                      "info": {s: v - 0.1 * (s + 1) for s, v in mi.items()},
+                      "glob": {s: v + (0.1 if s % 2 else -0.1) for s, v in mi.items()}},
+         "long-term": {"mi": mi, "sepa": dict(mi)}}
+    line = standing(t, "mi", ["sepa", "info", "glob", "iglob"])
+    assert line == ("`mi` one-step ahead of sepa (p = 0.031); behind info (p = 0.031); "
+                    "level with glob — long-term level with sepa")
+
+
 def test_error_ratio_by_hand():
     random = {0: {"y": 2.0, "theta": 0.5}, 1: {"y": 4.0, "theta": 1.5}}
     base = random_baseline(random)

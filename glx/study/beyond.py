@@ -128,7 +128,37 @@ def ablations(results: Path, system: str, groups: dict[str, Group],
                "|---|---|---|---|---|", *gains, ""]
         doc += [f"With `{setting}` (same scale; one-step best first: "
                 f"{_best(ab_t['one-step'], list(ab))}):", "", *ab_rows, ""]
+        new = [m for m in NEW if m in ab]
+        if new:
+            doc += [f"Within `{setting}`, against the paper's four (one-sided paired, "
+                    f"p < {ALPHA}): " + "; ".join(standing(ab_t, m, list(PAPER)) for m in new)
+                    + ".", ""]
     return md, doc
+
+
+def standing(t: dict[str, dict[str, dict[int, float]]], method: str,
+             others: list[str]) -> str:
+    """One sentence: ``method`` against each of ``others`` on the one-step and the
+    long-term error, ahead or behind where a one-sided paired test says so at ``ALPHA``,
+    level otherwise."""
+    parts = []
+    for measure in ("one-step", "long-term"):
+        ahead, behind, level = [], [], []
+        for o in others:
+            if method not in t[measure] or o not in t[measure]:
+                continue
+            test = paired(t[measure][method], t[measure][o])
+            if test.p < ALPHA:
+                ahead.append(f"{o} (p = {test.p:.2g})")
+            elif test.p_opposite < ALPHA:
+                behind.append(f"{o} (p = {test.p_opposite:.2g})")
+            else:
+                level.append(o)
+        said = [f"ahead of {', '.join(ahead)}" if ahead else "",
+                f"behind {', '.join(behind)}" if behind else "",
+                f"level with {', '.join(level)}" if level else ""]
+        parts.append(f"{measure} " + "; ".join(x for x in said if x))
+    return f"`{method}` " + " — ".join(parts)
 
 
 def _plans(group: Group) -> list[dict]:
