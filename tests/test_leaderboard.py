@@ -184,8 +184,21 @@ def test_separation_counts_the_pairs_told_apart(board):
         res.seconds = {s: 1.0 for s in range(6)}
         return res
     fake = lb.Board(board.suite, {"t": {"a": result(0.0), "b": result(0.1),
-                                        "c": result(0.1)}}, {}, {})
+                                        "c": result(0.1)}}, {}, {}, {})
     assert lb.separation(fake, "t") == (2, 0, 3)  # a-b, a-c; Holm: 3 x 0.031 > 0.05
+
+
+def test_the_ranked_block_is_the_largest_fully_scored_one():
+    # a: three entries, b: two, c (just started): random only. Candidates: k=1 -> 3 tasks
+    # x {random} = 3 cells; k=2 -> {a, b} x {random, sepa} = 4; k=3 -> {a} x 3 = 3
+    means = {"a": {"random": 1.0, "sepa": 0.5, "greedy": 0.7},
+             "b": {"random": 1.0, "sepa": 0.4, "greedy": None}, "c": {"random": 1.0}}
+    entries = ["random", "sepa", "greedy"]
+    assert lb.ranked_block(means, entries) == (["a", "b"], ["random", "sepa"])
+    # a tie in cells goes to more tasks: k=1 -> 2 x 1, k=2 -> 1 x 2
+    assert lb.ranked_block({"a": {"random": 1.0, "sepa": 0.5}, "b": {"random": 1.0}},
+                           entries) == (["a", "b"], ["random"])
+    assert lb.ranked_block({}, entries) == ([], [])
 
 
 def test_an_entry_missing_on_a_task_is_not_ranked(tmp_path, board):

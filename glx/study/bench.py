@@ -59,8 +59,8 @@ def task_table(board: Board, task: str) -> list[str]:
 
 
 def rank_table(board: Board) -> list[str]:
-    """Every entry's rank per task and its mean rank, best first; reachable beside."""
-    tasks = board.tasks
+    """Every entry's rank per ranked task and its mean rank, best first; reachable beside."""
+    tasks = board.ranked["score"]
     rows = ["| entry | mean rank | mean rank, reachable | " + " | ".join(tasks) + " |",
             "|---|---|---|" + "---|" * len(tasks)]
     for entry in board.order():
@@ -93,7 +93,7 @@ def field_lines(board: Board) -> list[str]:
     res = against_field(board)
     if not res:
         return []
-    n = len(board.tasks)
+    n = len(board.ranked["score"])
     lines = [f"Does one of glx's methods beat every one of the field's baselines "
              f"({', '.join(f for f in field_methods() if f in board.rank['score'])}) on a "
              f"majority of the {n} tasks? Per entry: tasks where its mean score is below each "
@@ -156,7 +156,7 @@ def ranks_figure(board: Board, out: Path) -> Path:
     from glx.report.figures import pyplot_style
 
     plt, rc = pyplot_style()
-    order, tasks = board.order(), board.tasks
+    order, tasks = board.order(), board.ranked["score"]
     grid = [[board.task_ranks["score"][t][e] for t in tasks] for e in order]
     with plt.rc_context(rc):
         fig, ax = plt.subplots(figsize=(1.0 + 0.55 * len(tasks), 0.8 + 0.28 * len(order)))
@@ -181,9 +181,19 @@ def board_lines(board: Board, figures: Path | None, link: str = "") -> list[str]
     if not board.tasks or not board.rank["score"]:
         return ["No task has complete runs of random yet (`python -m glx.study bench`)."]
     seeds = {t.name: len(t.seeds) for t in board.suite.tasks}
-    lines = [f"Suite `{board.suite.name}`: {len(board.tasks)} tasks, "
-             f"{len(board.rank['score'])} entries ranked on all of them.", "",
-             "### Mean ranks", "", *rank_table(board), ""]
+    ranked = board.ranked["score"]
+    rest = [t for t in board.tasks if t not in ranked]
+    entries = [e.name for e in board.suite.entries]
+    unranked = [e for e in entries if e not in board.rank["score"]]
+    lines = [f"Suite `{board.suite.name}`: {len(board.tasks)} of {len(board.suite.tasks)} "
+             f"tasks with runs; {len(board.rank['score'])} of {len(entries)} entries ranked "
+             f"on {len(ranked)} tasks, the largest block of tasks × entries that all have "
+             "runs" + (f" (not ranked yet: {', '.join(unranked)})" if unranked else "")
+             + (f"; {', '.join(rest)} in their tables below only" if rest else "") + ".",
+             "", "### Mean ranks", "", *rank_table(board), "",
+             f"The reachable mean ranks are over their own largest block: "
+             f"{len(board.rank['reachable'])} entries on "
+             f"{', '.join(board.ranked['reachable']) or 'no task'}.", ""]
     if figures is not None:
         lines += [f"![ranks per task]({link}{figures.name}/ranks.png)", ""]
     lines += ["### The leader against the others", "", *test_table(board), "",
@@ -211,7 +221,8 @@ def headline(board: Board, top: int = 5, figure: str | None = None) -> list[str]
     order = board.order()
     if not order:
         return []
-    lines = [f"| place | method | mean rank over {len(board.tasks)} tasks | reachable |",
+    lines = [f"| place | method | mean rank over {len(board.ranked['score'])} tasks | "
+             "reachable |",
              "|---|---|---|---|",
              *(f"| {i + 1} | {e} | {board.rank['score'][e]:.2f} | "
                f"{_fmt(board.rank['reachable'].get(e))} |" for i, e in enumerate(order[:top]))]

@@ -143,6 +143,7 @@ class Board:
     results: dict[str, dict[str, Result]]  # task -> entry -> Result
     rank: dict[str, dict[str, float]]  # score name -> entry -> mean rank
     task_ranks: dict[str, dict[str, dict[str, float]]]  # score name -> task -> entry -> rank
+    ranked: dict[str, list[str]]  # score name -> the tasks its mean ranks are over
 
     @property
     def tasks(self) -> list[str]:
@@ -158,23 +159,43 @@ class Board:
         return statistics.fmean(values.values()) if values else None
 
 
+def ranked_block(means: Mapping[str, Mapping[str, float | None]], entries: Sequence[str]
+                 ) -> tuple[list[str], list[str]]:
+    """The tasks and entries to rank: the largest block of tasks x entries in which every
+    entry has a score on every task (most cells; on a tie, more tasks).
+
+    ``means``: task -> entry -> mean score or None. The candidates are, for each count k,
+    the tasks with at least k scored entries and the entries scored on all of them, so a
+    task still running (few entries) neither empties the board nor waits unranked once
+    its entries are in."""
+    scored = {t: [e for e in entries if m.get(e) is not None] for t, m in means.items()}
+    best: tuple[int, int, list[str], list[str]] = (0, 0, [], [])
+    for k in sorted({len(v) for v in scored.values() if v}):
+        tasks = [t for t, v in scored.items() if len(v) >= k]
+        common = [e for e in entries if all(e in scored[t] for t in tasks)]
+        cand = (len(tasks) * len(common), len(tasks), tasks, common)
+        if cand[:2] > best[:2]:
+            best = cand
+    return best[2], best[3]
+
+
 def leaderboard(suite: Suite, results: Path) -> Board:
     """Read every task's runs and rank the entries (the module docstring).
 
-    Only the entries with a score on every task that has runs are ranked, each task's
-    ranks among them alone, so that every mean rank is over the same tasks and the same
-    competitors; the others appear in their tasks' tables without a place.
+    Per score, the ranks are those of ``ranked_block``: the largest block of tasks x
+    entries all scored, each task's ranks among the block's entries alone, so that every
+    mean rank is over the same tasks and the same competitors; the other entries and tasks
+    appear in their tasks' tables without a place.
     """
     per_task = {t.name: task_results(results, t, suite.entries) for t in suite.tasks}
-    board = Board(suite, per_task, {}, {})
+    board = Board(suite, per_task, {}, {}, {})
+    names = [e.name for e in suite.entries]
     for score in SCORES:
-        means = {t: {e.name: board.mean_score(t, e.name, score) for e in suite.entries}
-                 for t in board.tasks}
-        scored = [t for t in board.tasks if any(v is not None for v in means[t].values())]
-        common = [e.name for e in suite.entries
-                  if scored and all(means[t][e.name] is not None for t in scored)]
-        board.task_ranks[score] = {t: ranks({e: means[t][e] for e in common}) for t in scored}
-        board.rank[score] = {e: statistics.fmean(board.task_ranks[score][t][e] for t in scored)
+        means = {t: {e: board.mean_score(t, e, score) for e in names} for t in board.tasks}
+        tasks, common = ranked_block(means, names)
+        board.ranked[score] = tasks
+        board.task_ranks[score] = {t: ranks({e: means[t][e] for e in common}) for t in tasks}
+        board.rank[score] = {e: statistics.fmean(board.task_ranks[score][t][e] for t in tasks)
                              for e in common}
     return board
 
@@ -187,7 +208,7 @@ def leader_tests(board: Board, score: str = "score"
     if not order:
         return []
     leader, rows = order[0], []
-    for task in board.tasks:
+    for task in board.ranked[score]:
         mine = board.results[task][leader].score(score)
         for other in order[1:]:
             test = paired(mine, board.results[task][other].score(score))
@@ -207,13 +228,13 @@ def against_field(board: Board, score: str = "score") -> dict[str, tuple[int, in
         if entry == BASELINE or entry in field_entries or not field_entries:
             continue
         lower = significant = 0
-        for task in board.tasks:
+        for task in board.ranked[score]:
             mine = board.results[task][entry].score(score)
             means = {f: board.mean_score(task, f, score) for f in field_entries}
             lower += all(statistics.fmean(mine.values()) < m for m in means.values())
             significant += all(paired(mine, board.results[task][f].score(score)).p < ALPHA
                                for f in field_entries)
-        out[entry] = (lower, significant, len(board.tasks))
+        out[entry] = (lower, significant, len(board.ranked[score]))
     return out
 
 
