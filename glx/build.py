@@ -12,6 +12,7 @@ from omegaconf.errors import MissingMandatoryValue
 
 from glx.errors import UsageError
 from glx.evaluation import Evaluator
+from glx.execution import replan_interval
 from glx.methods.base import Method
 from glx.models.base import DynamicsModel
 from glx.outputs import SCALAR_METRICS, SCORES
@@ -52,21 +53,31 @@ def model_kwargs(system: System) -> dict[str, Any]:
 
 
 def _check_execution(cfg: DictConfig, model: DynamicsModel, method: Method) -> None:
-    """Closed-loop execution needs a method that re-plans and a model it can condition."""
+    """Closed-loop execution (``execution.replan_every``, or a method that re-plans by
+    itself, such as greedy) needs a method that re-plans and a model it can condition."""
     every = cfg.execution.replan_every
-    if every is None:
-        return
-    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+    if every is not None and (isinstance(every, bool) or not isinstance(every, int)
+                              or every < 1):
         raise UsageError(f"execution.replan_every must be null or an integer >= 1, got "
                          f"{every!r}")
-    if every >= int(cfg.rollout_length):
+    if replan_interval(method, every) >= int(cfg.rollout_length):
         return  # the whole rollout between re-plans: open loop
+    said = (f"execution.replan_every={every}" if every is not None
+            else f"method={type(method).label} (it re-plans as it goes)")
     if not method.can_replan():
-        raise UsageError(f"execution.replan_every={every}: {type(method).__name__} cannot "
-                         "re-plan within an iteration (it has no replan); leave it null")
+        raise UsageError(f"{said}: {type(method).__name__} cannot re-plan within an "
+                         "iteration (it has no replan); leave it null")
     if type(model).condition is DynamicsModel.condition:
-        raise UsageError(f"execution.replan_every={every}: {type(model).__name__} cannot be "
-                         "conditioned on new transitions (it has no condition); leave it null")
+        raise UsageError(f"{said}: {type(model).__name__} cannot be conditioned on new "
+                         "transitions (it has no condition); leave it null")
+
+
+def build_planning(cfg: DictConfig, system: System) -> tuple[DynamicsModel, Method]:
+    """The run's model (for ``system``) and method, checked together."""
+    model: DynamicsModel = _make(cfg, "model", **model_kwargs(system))
+    method: Method = _make(cfg, "method")
+    _check_execution(cfg, model, method)
+    return model, method
 
 
 def build(cfg: DictConfig) -> Components:
@@ -79,9 +90,7 @@ def build(cfg: DictConfig) -> Components:
         raise UsageError(f"objective must be one of {', '.join(objectives)}, got "
                          f"{cfg.objective!r}")
     system: System = _make(cfg, "system")
-    model: DynamicsModel = _make(cfg, "model", **model_kwargs(system))
-    method: Method = _make(cfg, "method")
-    _check_execution(cfg, model, method)
+    model, method = build_planning(cfg, system)
     try:
         evaluator = Evaluator(system, **cfg.evaluation, rollout_length=int(cfg.rollout_length))
     except ValueError as err:

@@ -74,6 +74,8 @@ def execute(method: Method, model: DynamicsModel, system: System, generator: tor
                                           generator)
     seconds = {"plan": time.perf_counter() - t, "execute": 0.0}
     every, length = replan_interval(method, replan_every), method.rollout_length
+    if "fallback" in plan:  # no plan to re-plan from (no target, no segment): open loop
+        every = length
     state, current, model_now = system.x0, proposal.actions, model
     done_a, done_x, replans = [], [system.x0[None]], []
     while sum(len(a) for a in done_a) < length:
@@ -96,8 +98,16 @@ def execute(method: Method, model: DynamicsModel, system: System, generator: tor
         if step >= length:
             break
         t = time.perf_counter()
-        model_now = model_now.condition(system.features(states[:-1]), chunk,
-                                        system.features(states[1:]))
+        try:
+            model_now = model_now.condition(system.features(states[:-1]), chunk,
+                                            system.features(states[1:]))
+        except numerical_errors() as err:  # the rest of the plan, open loop
+            log.warning("the model could not be conditioned at step %d (%s); executing the "
+                        "plan's remaining %d actions without re-planning", step, err,
+                        length - step)
+            plan = {**plan, "replan/fallback": f"conditioning at step {step}: {err}"}
+            every = length
+            continue
         replanned, info = _replan(method, method.planning_model(model_now), system,
                                   generator, Replan(state, step, length - step, proposal),
                                   current)

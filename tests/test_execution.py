@@ -14,11 +14,13 @@ from tolerances import ulps
 
 from glx.build import model_kwargs
 from glx.errors import UsageError
+from glx.execution import execute
+from glx.methods.base import Method, Proposal
 from glx.models import ExactGPModel, SparseGPModel
 from glx.models.sgpr import SparseFit
 from glx.outputs import PATHS
 from glx.run import run
-from glx.systems import CartPole
+from glx.systems import CartPole, DoubleIntegrator
 
 D = torch.float64
 METHODS = ["random", "sepa", "info", "glob", "iglob", "reach", "mi", "greedy", "rhc", "opax",
@@ -126,4 +128,82 @@ def test_closed_loop_is_refused_for_a_model_it_cannot_condition(small_cfg, tmp_p
         run(small_cfg("method=iglob", "execution.replan_every=4"), output_dir=tmp_path)
     with pytest.raises(UsageError, match="execution.replan_every must be null or an integer"):
         run(small_cfg("method=iglob", "execution.replan_every=0"), output_dir=tmp_path)
+    # greedy re-plans every step whatever execution.replan_every says: refused as well
+    with pytest.raises(UsageError, match="method=greedy .* cannot be conditioned"):
+        run(small_cfg("method=greedy"), output_dir=tmp_path)
     assert not (tmp_path / "metrics.jsonl").exists()
+
+
+class Scripted(Method):
+    """Opening actions all 0.1, the k-th re-plan's all 0.1 (k + 1); a numerical failure
+    where asked (the opening, or the re-plan at a given step)."""
+
+    label, family, order = "scripted", "baseline", 99
+
+    def __init__(self, *, rollout_length, fail_open=False, fail_at=()):
+        super().__init__(rollout_length=rollout_length)
+        self.fail_open, self.fail_at, self.steps = fail_open, set(fail_at), []
+
+    def propose(self, model, system, generator):
+        if self.fail_open:
+            raise torch.linalg.LinAlgError("scripted opening failure")
+        return Proposal(actions=torch.full((self.rollout_length, system.d_u), 0.1, dtype=D))
+
+    def replan(self, model, system, generator, situation):
+        self.steps.append(situation.step)
+        if situation.step in self.fail_at:
+            raise torch.linalg.LinAlgError("scripted re-plan failure")
+        value = 0.1 * (len(self.steps) + 1)
+        return Proposal(actions=torch.full((situation.steps_left, system.d_u), value, dtype=D))
+
+
+def _fitted_double_integrator():
+    system = DoubleIntegrator()
+    gen = torch.Generator().manual_seed(0)
+    a = system.sample_actions(20, gen)
+    f = system.features(system.rollout(a))
+    model = ExactGPModel(**model_kwargs(system), noise_bounds=(1e-4, 0.1))
+    model.fit(f[:-1], a, f[1:])
+    return system, model, gen
+
+
+def test_the_executed_actions_after_a_replan_are_the_replans():
+    system, model, gen = _fitted_double_integrator()
+    method = Scripted(rollout_length=12)
+    out = execute(method, model, system, gen, replan_every=5)
+    assert method.steps == [5, 10]
+    expected = [0.1] * 5 + [0.1 * 2] * 5 + [0.1 * 3] * 2  # as the method computes them
+    np.testing.assert_allclose(out.actions[:, 0].numpy(), expected, rtol=0, atol=0)
+    assert [r[0] for r in out.replans] == [5, 10] and out.plan["replan/count"] == 2
+
+
+def test_a_failed_opening_plan_runs_its_random_actions_open_loop():
+    system, model, gen = _fitted_double_integrator()
+    method = Scripted(rollout_length=12, fail_open=True)
+    out = execute(method, model, system, gen, replan_every=5)
+    assert method.steps == [] and "fallback" in out.plan and "replans" not in out.plan
+    assert out.actions.shape == (12, system.d_u)
+    torch.testing.assert_close(out.actions, system.clip(out.proposal.actions), rtol=0, atol=0)
+
+
+def test_a_failed_replan_keeps_the_previous_plans_rest():
+    system, model, gen = _fitted_double_integrator()
+    method = Scripted(rollout_length=12, fail_at={5})
+    out = execute(method, model, system, gen, replan_every=5)
+    # the re-plan at 5 fails: steps 5-9 keep the opening's 0.1; the one at 10 succeeds
+    expected = [0.1] * 10 + [0.1 * 3] * 2
+    np.testing.assert_allclose(out.actions[:, 0].numpy(), expected, rtol=0, atol=0)
+    assert "fallback" in out.plan["replans"][0] and "fallback" not in out.plan["replans"][1]
+
+
+def test_a_failed_conditioning_runs_the_rest_of_the_plan_open_loop(monkeypatch):
+    system, model, gen = _fitted_double_integrator()
+
+    def fail(*args, **kwargs):
+        raise torch.linalg.LinAlgError("scripted conditioning failure")
+
+    monkeypatch.setattr(ExactGPModel, "condition", fail)
+    method = Scripted(rollout_length=12)
+    out = execute(method, model, system, gen, replan_every=5)
+    assert method.steps == [] and "conditioning at step 5" in out.plan["replan/fallback"]
+    np.testing.assert_allclose(out.actions[:, 0].numpy(), [0.1] * 12, rtol=0, atol=0)

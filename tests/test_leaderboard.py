@@ -10,6 +10,7 @@ import statistics
 from pathlib import Path
 
 import pytest
+from omegaconf import OmegaConf
 
 from glx.methods.catalog import field_methods, paper_methods
 from glx.study import leaderboard as lb
@@ -199,6 +200,11 @@ def test_the_ranked_block_is_the_largest_fully_scored_one():
     assert lb.ranked_block({"a": {"random": 1.0, "sepa": 0.5}, "b": {"random": 1.0}},
                            entries) == (["a", "b"], ["random"])
     assert lb.ranked_block({}, entries) == ([], [])
+    # the best block need not be "every task with at least k entries": a and c share
+    # {random, sepa} (2 x 2 = 4 cells), all three only {random} (3)
+    split = {"a": {"random": 1.0, "sepa": 0.5}, "b": {"random": 1.0, "greedy": 0.5},
+             "c": {"random": 1.0, "sepa": 0.4}}
+    assert lb.ranked_block(split, entries) == (["a", "c"], ["random", "sepa"])
 
 
 def test_an_entry_missing_on_a_task_is_not_ranked(tmp_path, board):
@@ -214,3 +220,46 @@ def test_an_entry_missing_on_a_task_is_not_ranked(tmp_path, board):
     full = board.task_ranks["score"]["double_integrator"]
     kept = sorted((e for e in full if e != "greedy"), key=full.__getitem__)
     assert [cut.task_ranks["score"]["double_integrator"][e] for e in kept] == [1, 2, 3]
+
+
+def test_against_field_counts_tasks_by_hand_and_leaves_the_fields_variants_out():
+    from glx.study.suite import Suite, Task
+
+    def result(level):  # six seeds, the score level + 0.01 seed: one entry below another
+        res = lb.Result(samples=[1])  # on every seed gives one-sided p = 1/64
+        for m in ("one-step", "long-term"):
+            res.curves[m] = {s: [level + 0.01 * s] for s in range(6)}
+        res.seconds = {s: 1.0 for s in range(6)}
+        return res
+
+    names = ["random", "greedy", "sepa", "greedy+closed"]
+    suite = Suite("t", tuple(Task(t, (), tuple(range(6))) for t in ("a", "b", "c")),
+                  tuple(Entry.parse(n) for n in names), OmegaConf.create({}))
+    # sepa below greedy on a and b, above it on c
+    levels = {"a": (1.0, 0.5, 0.3, 0.4), "b": (1.0, 0.5, 0.45, 0.4), "c": (1.0, 0.5, 0.6, 0.4)}
+    results = {t: {n: result(v) for n, v in zip(names, lv, strict=True)}
+               for t, lv in levels.items()}
+    board = lb.Board(suite, results, {}, {}, {})
+    for score in lb.SCORES:
+        board.ranked[score] = ["a", "b", "c"]
+        board.task_ranks[score] = {t: lb.ranks({n: board.mean_score(t, n) for n in names})
+                                   for t in board.ranked[score]}
+        board.rank[score] = {n: 1.0 + i for i, n in enumerate(names)}
+    # sepa's mean below greedy's on 2 of 3 tasks, each with p = 1/64 < 0.05; greedy+closed
+    # is the field's own variant, random the baseline: neither is asked
+    assert lb.against_field(board) == {"sepa": (2, 2, 3)}
+
+
+def test_every_entry_is_built_for_its_task_before_any_run(monkeypatch):
+    # a rollout of one action leaves Sepa no steering horizon (M = L - 1 = 0); random
+    # builds, so the entry is what is named
+    with pytest.raises(ValueError, match=r"^tasks.double_integrator sepa: .*M"):
+        load_suite(SUITE, ["tasks.double_integrator.overrides=[system=double_integrator,"
+                           "rollout_length=1]"], tasks=["double_integrator"])
+    # a model that cannot be conditioned: greedy (re-planning by itself) is refused
+    from glx.models import ExactGPModel
+    from glx.models.base import DynamicsModel
+
+    monkeypatch.setattr(ExactGPModel, "condition", DynamicsModel.condition)
+    with pytest.raises(ValueError, match=r"^tasks.double_integrator greedy: method=greedy"):
+        load_suite(SUITE, tasks=["double_integrator"])

@@ -230,3 +230,28 @@ def test_the_command_line_refuses_bad_input_in_one_line(study, capsys):
             study_main(argv)
         err = capsys.readouterr().err
         assert stop.value.code == 2 and err.count("\n") == 1 and said in err, err
+
+
+def test_the_closed_loop_table_reads_the_records_by_hand():
+    from types import SimpleNamespace as NS
+
+    from glx.study.beyond import closed_loop
+
+    def group(plans, plan_s):
+        """One run per seed, one record per iteration with its plan info."""
+        return NS(runs=[NS(records=[NS(plan=p, time={"plan": plan_s}) for p in plans])
+                        for _ in range(3)])
+
+    opened = group([{"target_closest_distance": 0.5, "segment_start_error": 1.0},
+                    {"target_closest_distance": 0.2, "segment_start_error": 0.6}], 1.0)
+    closed = group([{"target_closest_distance": 0.1, "segment_start_error": 0.2,
+                     "replan/count": 4},
+                    {"target_closest_distance": 0.3, "segment_start_error": 0.4,
+                     "replan/count": 2}], 3.0)
+    t = {m: {"sepa": {s: 1.0 + s for s in range(3)}} for m in ("one-step", "long-term")}
+    ct = {m: {"sepa": {s: 0.5 + s for s in range(3)}} for m in ("one-step", "long-term")}
+    lines = closed_loop({"sepa": opened}, {"sepa": closed}, t, ct)
+    # reached within 0.25: open 1 of 2 (50 %), closed 1 of 2; median segment-start error
+    # 0.8 / 0.3; re-plans (4 + 2) / 2 = 3; plan s per run: 2 iterations x 1 s / x 3 s
+    assert "| sepa | 50 % / 50 % | 0.80 / 0.30 | 3.0 | 2.0 / 6.0 |" in lines
+    assert any(line.startswith("| sepa | one-step | 3 | +0.5 |") for line in lines)

@@ -196,7 +196,7 @@ def closed_loop(groups: dict[str, Group], closed: dict[str, Group],
              "(open / closed) |", "|---|---|---|---|---|"]
     for m in both:
         o, c = reach_stats(groups[m]), reach_stats(closed[m])
-        replans = [p.get("replans/count", 0) for p in _plans(closed[m])]
+        replans = [p.get("replan/count", 0) for p in _plans(closed[m])]
         secs = [statistics.median(sum(r.time.get("plan", 0.0) for r in run.records)
                                   for run in g.runs) for g in (groups[m], closed[m])]
         steer.append(f"| {m} | " + (f"{100 * o[0]:.0f} % / {100 * c[0]:.0f} % | {o[1]:.2f} "

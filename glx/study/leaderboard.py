@@ -162,21 +162,30 @@ class Board:
 def ranked_block(means: Mapping[str, Mapping[str, float | None]], entries: Sequence[str]
                  ) -> tuple[list[str], list[str]]:
     """The tasks and entries to rank: the largest block of tasks x entries in which every
-    entry has a score on every task (most cells; on a tie, more tasks).
+    entry has a score on every task (most cells; on a tie, more tasks, then the suite's
+    order), so that a task still running neither empties the board nor keeps a finished
+    one out.
 
-    ``means``: task -> entry -> mean score or None. The candidates are, for each count k,
-    the tasks with at least k scored entries and the entries scored on all of them, so a
-    task still running (few entries) neither empties the board nor waits unranked once
-    its entries are in."""
-    scored = {t: [e for e in entries if m.get(e) is not None] for t, m in means.items()}
-    best: tuple[int, int, list[str], list[str]] = (0, 0, [], [])
-    for k in sorted({len(v) for v in scored.values() if v}):
-        tasks = [t for t, v in scored.items() if len(v) >= k]
-        common = [e for e in entries if all(e in scored[t] for t in tasks)]
-        cand = (len(tasks) * len(common), len(tasks), tasks, common)
-        if cand[:2] > best[:2]:
-            best = cand
-    return best[2], best[3]
+    ``means``: task -> entry -> mean score or None. A best block's entries are those
+    common to its tasks, so it is found among the intersections of the tasks' entry sets
+    (closed under intersection: a handful for any real suite), each with every task that
+    holds it."""
+    scored = {t: frozenset(e for e in entries if m.get(e) is not None)
+              for t, m in means.items()}
+    sets = {v for v in scored.values() if v}
+    while True:
+        more = {a & b for a in sets for b in sets} - {frozenset()}
+        if more <= sets:
+            break
+        sets |= more
+    order = {t: i for i, t in enumerate(means)}
+    best: tuple = (0, 0, (), [], [])
+    for common in sets:
+        tasks = [t for t in means if common <= scored[t]]
+        key = (len(tasks) * len(common), len(tasks), tuple(-order[t] for t in tasks))
+        if key > best[:3]:
+            best = (*key, tasks, [e for e in entries if e in common])
+    return best[3], best[4]
 
 
 def leaderboard(suite: Suite, results: Path) -> Board:
@@ -223,10 +232,11 @@ def against_field(board: Board, score: str = "score") -> dict[str, tuple[int, in
     one at one-sided paired p < ALPHA, of how many tasks."""
     field_entries = [e.name for e in board.suite.entries if e.method in field_methods()
                      and e.setting is None and e.name in board.rank[score]]
+    method = {e.name: e.method for e in board.suite.entries}
     out = {}
     for entry in board.order(score):
-        if entry == BASELINE or entry in field_entries or not field_entries:
-            continue
+        if method[entry] in (BASELINE, *field_methods()) or not field_entries:
+            continue  # random, the field's methods and their variants (greedy+closed)
         lower = significant = 0
         for task in board.ranked[score]:
             mine = board.results[task][entry].score(score)

@@ -107,19 +107,30 @@ def _seeds(value: object, where: str) -> tuple[int, ...]:
 
 
 def check_task(task: Task, entries: Sequence[Entry]) -> None:
-    """Compose the task with every entry and build its components once (system, model,
-    evaluation sets), so that a mistake in a task or an entry is a one-line
-    ``ValueError`` before any run rather than a failed run hours in."""
-    from glx.api import check
+    """Compose the task with every entry, build its system and evaluation sets once and
+    every entry's model and method for it (horizons, closed-loop execution), so that a
+    mistake in a task or an entry is a one-line ``ValueError`` before any run rather than
+    a failed run hours in."""
+    from glx.api import compose
+    from glx.build import build, build_planning
     from glx.cli import CliError, check_overrides
     from glx.errors import UsageError
 
+    def composed(overrides: list[str]) -> DictConfig:
+        try:
+            return compose(overrides)
+        except Exception:
+            check_overrides(overrides)  # the one-line CliError saying what is wrong
+            raise
+
+    where = f"tasks.{task.name}"
     try:
+        system = build(composed([*task.overrides, f"method={BASELINE}"])).system
         for entry in entries:
-            check_overrides([*task.overrides, *entry.overrides])
-        check([*task.overrides, f"method={BASELINE}"])
+            where = f"tasks.{task.name} {entry.name}"
+            build_planning(composed([*task.overrides, *entry.overrides]), system)
     except (CliError, UsageError) as err:
-        raise ValueError(f"tasks.{task.name}: {err}") from None
+        raise ValueError(f"{where}: {err}") from None
 
 
 def load_suite(suite: str | Path = "default", sets: Sequence[str] = (),
