@@ -161,3 +161,30 @@ def test_the_report_draws_each_methods_paths(small_cfg, tmp_path):
     assert (tmp_path / "report" / "trajectories.png").stat().st_size > 10_000
     text = (tmp_path / "report" / "report.md").read_text()
     assert "trajectories.png" in text and "0.25" in text  # the figure and the reach shares
+
+
+def test_a_closed_loop_runs_paths_show_each_replan(small_cfg, tmp_path, monkeypatch):
+    """Every re-plan of the drawn iteration is a line of its own, from the observed state
+    it was made at."""
+    import glx.report.trajectories as tr
+    from glx.outputs import RunDir
+    from glx.run import run
+
+    run(small_cfg("method=sepa", "n_iter=1", "execution.replan_every=5"),
+        output_dir=tmp_path / "runs" / "sepa")
+    figures = []
+    real_save = tr.save
+    monkeypatch.setattr(tr, "save", lambda plt, fig, *a: figures.append(fig) or
+                        real_save(plt, fig, *a))
+    write_report(load_sweep(tmp_path / "runs"), tmp_path / "report")
+    lines = [ln for ax in figures[0].axes for ln in ax.get_lines()
+             if ln.get_label() == "re-planned"]
+    paths = RunDir(tmp_path / "runs" / "sepa").trajectories()
+    assert len(lines) == len(paths.replan_step) >= 2
+    desc = json.loads((tmp_path / "runs" / "sepa" / "run.json").read_text())
+    pair = [desc["box_names"].index(n) for n in desc["projection"][:2]]  # y, theta
+    start = np.asarray(paths.replan_start[0])[pair]
+    # the line starts at the observed state, through features and back (the angle's
+    # sine and cosine to atan2): within a few ulps of pi
+    np.testing.assert_allclose(np.asarray(lines[0].get_xydata())[0], start, rtol=0,
+                               atol=4 * np.spacing(np.pi))

@@ -5,7 +5,8 @@ of the evaluation box (two box coordinates; the system's default, or chosen): th
 executed path of the true system (solid), the planning model's mean rollout of the
 same actions from x0 (dashed), the method's own planned informative segment where it
 has one (dotted: iGlob's eq. 17 rollout from x̄0, Glob's eq. 16 from the predicted
-x_{M+1}), the steered-to target (a cross) and the box. It reads each run's
+x_{M+1}), in a closed-loop run each re-plan's mean rollout from the state it was made
+at (green, dashed), the steered-to target (a cross) and the box. It reads each run's
 ``paths.npz`` (``glx.data.Paths``); runs without one are skipped.
 """
 
@@ -112,6 +113,12 @@ def trajectory_figure(groups: list[Group], desc: RunDescription, out: Path,
                 q = broken_at_wraps(np.asarray(getattr(paths, name)[k]), lo, hi)
                 if len(q):
                     ax.plot(q[:, ix], q[:, iy], label=name, **style_)
+            for j in (j for j, i in enumerate(paths.replan_iteration) if i == it):
+                q = broken_at_wraps(np.asarray(paths.replan_planned[j]), lo, hi)
+                if len(q):  # closed loop: what each re-plan predicted from where it was
+                    ax.plot(q[:, ix], q[:, iy], color="C2", lw=0.9, ls="--",
+                            label="re-planned")
+                    ax.plot(q[0, ix], q[0, iy], "o", color="C2", ms=2.5)
             target = np.asarray(paths.target[k])
             if np.isfinite(target).all():
                 ax.plot(target[ix], target[iy], "x", color="C3", ms=7, mew=1.8,
