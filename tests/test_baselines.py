@@ -161,3 +161,47 @@ def test_a_planning_noise_floor_raises_the_noise_and_keeps_the_rest(fitted):
     assert NoiseFloor.of(model, 0.0) is model and view.n_train == model.n_train
     pts = view.covariance_points(f, u)  # delegated: the latent covariance is the model's
     assert torch.equal(view.covariance(pts, pts), model.covariance(pts, pts))
+
+
+def test_reference_draws_per_seed_per_iteration_and_kept_within_one():
+    from types import SimpleNamespace
+
+    from glx.methods.mi import ReferenceDraw
+    from glx.systems import DoubleIntegrator
+
+    system = DoubleIntegrator()
+    fitted, grown = SimpleNamespace(n_train=20), SimpleNamespace(n_train=30)
+    fixed = ReferenceDraw(8, seed=5, redraw=False)
+    a = fixed.inputs(system, fitted)
+    assert all(torch.equal(x, y) for x, y in zip(a, fixed.inputs(system, grown), strict=True))
+    assert all(torch.equal(x, y) for x, y in zip(a, ReferenceDraw(8, 5, False).inputs(system),
+                                                  strict=True))  # a resumed run: the same
+    assert not torch.equal(a[0], ReferenceDraw(8, 6, False).inputs(system)[0])  # per seed
+    redraw = ReferenceDraw(8, seed=5, redraw=True)
+    first = redraw.inputs(system, fitted)
+    # a re-plan in the same iteration keeps the set, though the conditioned model grew
+    kept = redraw.inputs(system, grown, keep=True)
+    assert all(torch.equal(x, y) for x, y in zip(first, kept, strict=True))
+    # the next iteration's opening plan (a refit on more data) draws anew, reproducibly
+    nxt = redraw.inputs(system, grown)
+    assert not torch.equal(first[0], nxt[0])
+    again = ReferenceDraw(8, seed=5, redraw=True).inputs(system, grown)
+    assert all(torch.equal(x, y) for x, y in zip(nxt, again, strict=True))
+
+
+def test_reach_given_its_prefix_is_nan_where_the_prefix_has_no_factor(fitted, monkeypatch):
+    """A prefix covariance that is not positive definite (here: negated) gives NaN, which
+    drops the restart, rather than a finite value from a partial factor."""
+    system, model, gen = fitted
+    f0 = system.features(system.x0).expand(2, -1)
+    actions = system.sample_actions(14, gen).reshape(2, 7, -1)
+    real = type(model).covariance
+
+    def broken(self, a, b):
+        cov = real(self, a, b).clone()
+        cov[0, :, :4, :4] = -cov[0, :, :4, :4] - torch.eye(4, dtype=D)  # the first rollout
+        return cov
+
+    monkeypatch.setattr(type(model), "covariance", broken)
+    value = conditional_information(model, f0, actions, 4)
+    assert math.isnan(float(value[0])) and math.isfinite(float(value[1]))

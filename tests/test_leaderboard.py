@@ -263,3 +263,21 @@ def test_every_entry_is_built_for_its_task_before_any_run(monkeypatch):
     monkeypatch.setattr(ExactGPModel, "condition", DynamicsModel.condition)
     with pytest.raises(ValueError, match=r"^tasks.double_integrator greedy: method=greedy"):
         load_suite(SUITE, tasks=["double_integrator"])
+
+
+def test_areas_are_over_the_same_samples_when_a_run_is_shorter(tmp_path):
+    import shutil
+
+    shutil.copytree(RUNS, tmp_path / "runs")
+    metrics = tmp_path / "runs" / "pendulum" / "runs" / "sepa_seed1" / "metrics.jsonl"
+    metrics.write_text("".join(metrics.read_text().splitlines(keepends=True)[:-1]))
+    config = metrics.with_name("config.yaml")  # a complete run of one iteration
+    config.write_text(config.read_text().replace("n_iter: 2", "n_iter: 1"))
+    suite = load_suite(SUITE, check=False)
+    task = next(t for t in suite.tasks if t.name == "pendulum")
+    res = lb.task_results(tmp_path / "runs", task, suite.entries)
+    # one iteration left for sepa's seed 1: every curve of the task cut to one iteration
+    assert {len(c) for r in res.values() for cs in r.curves.values() for c in cs.values()} == {1}
+    assert res["random"].samples == [24]
+    full = lb.task_results(RUNS, task, suite.entries)
+    assert res["greedy"].area("one-step")[0] == full["greedy"].curves["one-step"][0][0]

@@ -3,4 +3,4 @@
 _target_: glx.methods.Greedy
 planner: ${planner}   # the planner= group
 rollout_length: ${rollout_length}   # actions per iteration, the system's (Table 1)
-noise_floor: 0.0      # planning noise floor eps: (eps x the output's training spread)^2 (0: the fit's)
+noise_floor: 0.0      # planning noise floor eps (no effect here: a variance share is the latent variance)

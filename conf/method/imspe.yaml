@@ -1,5 +1,5 @@
 # IMSPE (the field's): the rollout that most reduces the predictive variance summed over
-# a reference set uniform in the box, outputs weighed by their training spread
+# a reference set uniform in the box, outputs weighed by 1 / their training spread squared
 # (glx.methods.Imspe).
 _target_: glx.methods.Imspe
 planner: ${planner}   # the planner= group

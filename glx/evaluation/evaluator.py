@@ -68,7 +68,7 @@ class Evaluator:
     def __init__(self, system: System, *, n_onestep: int, longterm_steps: int,
                  n_trajectories: int, trajectory_length: int, starts_per_trajectory: int,
                  seed: int = 2022, mape_eps: float = 1e-6, reachable_n: int = 0,
-                 reachable_rollouts: int = 128, reachable_seed: int = 2024,
+                 reachable_rollouts: int = 192, reachable_seed: int = 2024,
                  rollout_length: int = 41) -> None:
         k = int(longterm_steps)
         for name, v in [("n_onestep", n_onestep), ("longterm_steps", longterm_steps),

@@ -10,8 +10,8 @@ it: ``rollouts`` rollouts of three kinds in turn — independent uniform actions
 piecewise-constant levels held 2-15 steps; bang-bang, each actuator at a bound, flipping
 with a probability per step spread from 0.02 to 0.5 over the rollouts — from which the
 set's states are drawn at random steps, each with an action uniform in the bounds for
-the one-step scores, and as starts of ``K``-step piecewise-constant action windows for
-the long-term scores.
+the one-step scores, and as starts of ``K``-step action windows of the same three kinds
+for the long-term scores.
 """
 
 from __future__ import annotations

@@ -53,8 +53,8 @@ class Imspe(PlannedMethod):
         return {"T": self.T}
 
     def _plan(self, model: DynamicsModel, system: System, f0: Tensor, steps: int,
-              generator: torch.Generator) -> Proposal:
-        reference = ReferenceSet.build(model, *self.reference.inputs(system, model))
+              generator: torch.Generator, keep: bool = False) -> Proposal:
+        reference = ReferenceSet.build(model, *self.reference.inputs(system, model, keep))
         weights = 1.0 / model.target_spread().clamp_min(1e-12) ** 2
 
         def score(m: DynamicsModel, f: Tensor, actions: Tensor) -> Tensor:
@@ -72,4 +72,4 @@ class Imspe(PlannedMethod):
     def replan(self, model: DynamicsModel, system: System, generator: torch.Generator,
                situation: Replan) -> Proposal:
         return self._plan(model, system, system.features(situation.state),
-                          situation.steps_left, generator)
+                          situation.steps_left, generator, keep=True)

@@ -16,15 +16,18 @@ from glx.systems.base import System
 class ReferenceDraw:
     """Where a reference set ``Z_R`` comes from: ``n`` state-action pairs uniform in the
     evaluation box and the action bounds, drawn from ``seed`` once per system, or, with
-    ``redraw``, from ``seed`` and the model's training-set size (a new set each
-    iteration, the same again for a resumed run)."""
+    ``redraw``, from ``seed`` and the model's training-set size at the iteration's
+    opening plan (a new set each iteration, the same again for a resumed run; a
+    closed-loop re-plan keeps its iteration's set, ``keep``)."""
 
     def __init__(self, n: int, seed: int, redraw: bool) -> None:
         self.n, self.seed, self.redraw = n, seed, redraw
         self._cache: tuple[System, int, Tensor, Tensor] | None = None
 
-    def inputs(self, system: System, model: DynamicsModel | None = None
-               ) -> tuple[Tensor, Tensor]:
+    def inputs(self, system: System, model: DynamicsModel | None = None,
+               keep: bool = False) -> tuple[Tensor, Tensor]:
+        if keep and self._cache is not None and self._cache[0] is system:
+            return self._cache[2], self._cache[3]
         key = model.n_train if (self.redraw and model is not None) else -1
         if self._cache is None or self._cache[0] is not system or self._cache[1] != key:
             gen = torch.Generator().manual_seed(self.seed if key < 0 else
@@ -75,26 +78,26 @@ class MutualInformation(PlannedMethod):
     def resolved_settings(self) -> dict[str, int]:
         return {"M": self.M, "T": self.T}
 
-    def reference_inputs(self, system: System, model: DynamicsModel | None = None
-                         ) -> tuple[Tensor, Tensor]:
+    def reference_inputs(self, system: System, model: DynamicsModel | None = None,
+                         keep: bool = False) -> tuple[Tensor, Tensor]:
         """``Z_R``: GP states `R x d_f` and actions `R x d_u` (``ReferenceDraw``)."""
-        return self.reference.inputs(system, model)
+        return self.reference.inputs(system, model, keep)
 
     def propose(self, model: DynamicsModel, system: System,
                 generator: torch.Generator) -> Proposal:
         return self._plan(model, system, generator, system.features(system.x0),
-                          self.rollout_length, self.M)
+                          self.rollout_length, self.M, keep=False)
 
     def replan(self, model: DynamicsModel, system: System, generator: torch.Generator,
                situation: Replan) -> Proposal:
         """The rest of the rollout from the observed state; the scored segment's start
         kept where it was (from the re-plan on, once it has begun)."""
         return self._plan(model, system, generator, system.features(situation.state),
-                          situation.steps_left, max(0, self.M - situation.step))
+                          situation.steps_left, max(0, self.M - situation.step), keep=True)
 
     def _plan(self, model: DynamicsModel, system: System, generator: torch.Generator,
-              f0: Tensor, steps: int, start: int) -> Proposal:
-        reference = ReferenceSet.build(model, *self.reference_inputs(system, model))
+              f0: Tensor, steps: int, start: int, keep: bool) -> Proposal:
+        reference = ReferenceSet.build(model, *self.reference_inputs(system, model, keep))
 
         def score(m: DynamicsModel, f: Tensor, actions: Tensor) -> Tensor:
             return mutual_information(m, f, actions, reference, start=start)

@@ -6,7 +6,9 @@ pays ``1/2 log(sigma^2 / 1e-6)`` per point, so refining a known region scores al
 well as exploring a new one. ``NoiseFloor`` raises each output's noise, for planning only,
 to ``max(sigma_n,j^2, (eps s_j)^2)`` with ``s_j`` the output's spread over the training
 targets (``DynamicsModel.target_spread``): a resolution below which the model counts as
-known. The fit, the evaluation and the records see the model itself.
+known. The fit, the evaluation and the records see the model itself; a closed-loop
+re-plan sees the floor of the conditioned model (``glx.execution`` conditions the model,
+then takes the method's ``planning_model`` of it).
 """
 
 from __future__ import annotations
@@ -52,7 +54,3 @@ class NoiseFloor:
 
     def noise_variance(self) -> Tensor:
         return self.model.noise_variance() + self.extra
-
-    def condition(self, f: Tensor, u: Tensor, f_next: Tensor) -> NoiseFloor:
-        return NoiseFloor(self.model.condition(f, u, f_next),
-                          self.model.noise_variance() + self.extra)

@@ -129,8 +129,11 @@ def conditional_information(model: DynamicsModel, f0: Tensor, actions: Tensor,
     else:
         pp, ps, ss = cov[..., :start, :start], cov[..., :start, start:], cov[..., start:, start:]
         eye_p = torch.eye(start, dtype=cov.dtype)
-        chol, _ = torch.linalg.cholesky_ex(pp + noise * eye_p)
+        chol, bad = torch.linalg.cholesky_ex(pp + noise * eye_p)
         w = torch.linalg.solve_triangular(chol, ps, upper=False)
         seg = ss - w.transpose(-1, -2) @ w
     eye = torch.eye(seg.shape[-1], dtype=cov.dtype)
-    return half_logdet(eye + seg / noise).sum(-1)
+    out = half_logdet(eye + seg / noise).sum(-1)
+    if start == 0:
+        return out
+    return torch.where((bad != 0).any(-1), torch.full_like(out, float("nan")), out)

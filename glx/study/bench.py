@@ -78,7 +78,9 @@ def test_table(board: Board) -> list[str]:
     leader = board.order()[0]
     rows = [f"The leader, **{leader}**, against each entry (one-sided paired Wilcoxon on the "
             f"per-seed score; Holm over all {len(tests)} tests; *better by*: the median over "
-            "seeds of the other's score minus the leader's):", "",
+            "seeds of the other's score minus the leader's; the leader is picked by the "
+            "same scores, so a small p says its margin is large for the seeds' spread, not "
+            "that a fresh set of seeds would confirm it):", "",
             "| task | against | seeds | leader better on | better by | p | Holm's p |",
             "|---|---|---|---|---|---|---|"]
     rows += [f"| {t} | {o} | {n} | {w} | {b:+.3g} | {p:.2g} | {a:.2g} |"
@@ -128,7 +130,9 @@ def curves_figure(board: Board, task: str, out: Path) -> Path:
                                  squeeze=False)
         cmap = plt.get_cmap("tab20")
         for ax, measure in zip(axes[0], measures, strict=True):
-            for i, entry in enumerate(board.order() or list(board.results[task])):
+            ranked = board.order()
+            for i, entry in enumerate([*ranked, *(e for e in board.results[task]
+                                                  if e not in ranked)]):
                 res = board.results[task].get(entry)
                 if res is None or measure not in res.curves:
                     continue

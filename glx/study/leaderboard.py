@@ -118,6 +118,14 @@ def task_results(results: Path, task: Task, entries: Sequence[Entry]) -> dict[st
                 if final:
                     res.nlpd.setdefault(key, {})[seed] = statistics.fmean(final.values())
         out[name] = res
+    # areas compare only over the same samples: every curve cut to the shortest run's
+    lengths = [len(c) for r in out.values() for cs in r.curves.values() for c in cs.values()]
+    if lengths and min(lengths) < max(lengths):
+        for r in out.values():
+            for cs in r.curves.values():
+                for seed in cs:
+                    cs[seed] = cs[seed][:min(lengths)]
+            r.samples = r.samples[:min(lengths)]
     return out
 
 

@@ -50,11 +50,15 @@ method:
     lm_restarts: 8
     lm_maxiter: 100
     lm_ftol: 1.0e-10
+    ms_maxiter: 20
+    ms_ftol: 1.0e-10
+    ms_dtol: 1.0e-08
   M: 31
   T: 10
   Q: 1.0
   R: 0.01
   Q_T: 10.0
+  noise_floor: 0.0
 planner:
   _target_: glx.planning.LbfgsbPlanner
   restarts: 8
@@ -66,6 +70,9 @@ planner:
   lm_restarts: 8
   lm_maxiter: 100
   lm_ftol: 1.0e-10
+  ms_maxiter: 20
+  ms_ftol: 1.0e-10
+  ms_dtol: 1.0e-08
 evaluation:
   n_onestep: 1000
   longterm_steps: 10
@@ -74,6 +81,9 @@ evaluation:
   starts_per_trajectory: 10
   seed: 2022
   mape_eps: 1.0e-06
+  reachable_n: 1000
+  reachable_rollouts: 192
+  reachable_seed: 2024
 seed: 0
 n_iter: 50
 rollout_length: 41
@@ -82,3 +92,5 @@ eval_initial: false
 progress: false
 torch_threads: 1
 objective: onestep_score
+execution:
+  replan_every: null
