@@ -152,3 +152,13 @@ def test_times_csv_has_every_timed_column_a_group_has(small_cfg, tmp_path):
         rows = {r["group"]: r for r in csv.DictReader(fh)}
     assert rows["random (n_iter=1)"]["run_s_mean"] == ""
     assert float(rows["random (n_iter=2)"]["run_s_mean"]) > 0
+
+
+def test_a_setting_that_is_the_runs_own_seed_does_not_split_a_group(small_cfg, tmp_path):
+    # imspe draws its reference set per run seed (reference_seed: ${seed}): the resolved
+    # configs differ in it exactly as in the seed, which a group averages over
+    for seed in (0, 1):
+        run(small_cfg("method=imspe", "n_iter=1", f"seed={seed}"),
+            output_dir=tmp_path / f"imspe_seed{seed}")
+    (group,) = load_sweep(tmp_path).groups["cartpole"]
+    assert group.label == "imspe" and sorted(r.seed for r in group.runs) == [0, 1]

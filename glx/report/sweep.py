@@ -184,6 +184,15 @@ def _settings(run: Job) -> dict[str, Any]:
 def group_runs(runs: list[Job]) -> list[Group]:
     """Group one system's complete runs by every setting that differs (seed aside)."""
     every = [_settings(r) for r in runs]
+    # a setting that is each run's own seed (``reference_seed: ${seed}``) is the seed
+    seeds: dict[str, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
+    for r, s in zip(runs, every, strict=True):
+        seeds[r.method].append((r.seed, s))
+    for pairs in (p for p in seeds.values() if len({seed for seed, _ in p}) > 1):
+        own = {k for k in pairs[0][1] if all(s.get(k) == seed for seed, s in pairs)}
+        for _, s in pairs:
+            for k in own:
+                del s[k]
     keys = sorted({k for s in every for k in s})
     by_method: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for r, s in zip(runs, every, strict=True):
