@@ -122,6 +122,23 @@ def check(overrides: Sequence[str] = ()) -> DictConfig:
     return cfg
 
 
+def check_variants(overrides: Sequence[str], variants: Sequence[Sequence[str]]) -> None:
+    """``check(overrides)``, then each variant's model and method (``overrides`` plus the
+    variant's) built for the same system — its horizons, its closed-loop refusals —
+    without building the system again. A refusal is a ``glx.errors.UsageError`` naming
+    the variant's overrides.
+    """
+    from glx.build import build, build_planning
+    from glx.errors import UsageError
+
+    system = build(compose(overrides)).system
+    for variant in variants:
+        try:
+            build_planning(compose([*overrides, *variant]), system)
+        except UsageError as err:
+            raise UsageError(f"{' '.join(variant)}: {err}") from None
+
+
 def resume(run_dir: str | Path, n_iter: int | None = None) -> Run:
     """Continue the run in ``run_dir`` with its own settings (its ``config.yaml``).
 

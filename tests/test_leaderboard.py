@@ -253,7 +253,7 @@ def test_against_field_counts_tasks_by_hand_and_leaves_the_fields_variants_out()
 def test_every_entry_is_built_for_its_task_before_any_run(monkeypatch):
     # a rollout of one action leaves Sepa no steering horizon (M = L - 1 = 0); random
     # builds, so the entry is what is named
-    with pytest.raises(ValueError, match=r"^tasks.double_integrator sepa: .*M"):
+    with pytest.raises(ValueError, match=r"^tasks.double_integrator: method=sepa: .*M"):
         load_suite(SUITE, ["tasks.double_integrator.overrides=[system=double_integrator,"
                            "rollout_length=1]"], tasks=["double_integrator"])
     # a model that cannot be conditioned: greedy (re-planning by itself) is refused
@@ -261,7 +261,7 @@ def test_every_entry_is_built_for_its_task_before_any_run(monkeypatch):
     from glx.models.base import DynamicsModel
 
     monkeypatch.setattr(ExactGPModel, "condition", DynamicsModel.condition)
-    with pytest.raises(ValueError, match=r"^tasks.double_integrator greedy: method=greedy"):
+    with pytest.raises(ValueError, match=r"^tasks.double_integrator: method=greedy: method=greedy"):
         load_suite(SUITE, tasks=["double_integrator"])
 
 

@@ -76,7 +76,10 @@ def test_table(board: Board) -> list[str]:
     if not tests:
         return []
     leader = board.order()[0]
-    rows = [f"The leader, **{leader}**, against each entry (one-sided paired Wilcoxon on the "
+    tied = [e for e in board.order()[1:] if board.rank["score"][e] == board.rank["score"][leader]]
+    rows = [f"The leader, **{leader}**"
+            + (f" (tied in mean rank with {', '.join(tied)}; first in the suite's order)"
+               if tied else "") + ", against each entry (one-sided paired Wilcoxon on the "
             f"per-seed score; Holm over all {len(tests)} tests; *better by*: the median over "
             "seeds of the other's score minus the leader's; the leader is picked by the "
             "same scores, so a small p says its margin is large for the seeds' spread, not "

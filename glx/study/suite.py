@@ -111,26 +111,21 @@ def check_task(task: Task, entries: Sequence[Entry]) -> None:
     every entry's model and method for it (horizons, closed-loop execution), so that a
     mistake in a task or an entry is a one-line ``ValueError`` before any run rather than
     a failed run hours in."""
-    from glx.api import compose
-    from glx.build import build, build_planning
+    from glx.api import check_variants
     from glx.cli import CliError, check_overrides
     from glx.errors import UsageError
 
-    def composed(overrides: list[str]) -> DictConfig:
-        try:
-            return compose(overrides)
-        except Exception:
-            check_overrides(overrides)  # the one-line CliError saying what is wrong
-            raise
-
-    where = f"tasks.{task.name}"
     try:
-        system = build(composed([*task.overrides, f"method={BASELINE}"])).system
-        for entry in entries:
-            where = f"tasks.{task.name} {entry.name}"
-            build_planning(composed([*task.overrides, *entry.overrides]), system)
+        try:
+            check_variants([*task.overrides, f"method={BASELINE}"],
+                           [e.overrides for e in entries])
+        except Exception as err:
+            if not isinstance(err, UsageError):  # an override that does not compose:
+                for entry in entries:  # the one-line CliError saying which
+                    check_overrides([*task.overrides, *entry.overrides])
+            raise
     except (CliError, UsageError) as err:
-        raise ValueError(f"{where}: {err}") from None
+        raise ValueError(f"tasks.{task.name}: {err}") from None
 
 
 def load_suite(suite: str | Path = "default", sets: Sequence[str] = (),
