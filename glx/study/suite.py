@@ -116,16 +116,16 @@ def check_task(task: Task, entries: Sequence[Entry]) -> None:
     from glx.errors import UsageError
 
     try:
-        try:
-            check_variants([*task.overrides, f"method={BASELINE}"],
-                           [e.overrides for e in entries])
-        except Exception as err:
-            if not isinstance(err, UsageError):  # an override that does not compose:
-                for entry in entries:  # the one-line CliError saying which
-                    check_overrides([*task.overrides, *entry.overrides])
-            raise
-    except (CliError, UsageError) as err:
+        check_variants([*task.overrides, f"method={BASELINE}"], [e.overrides for e in entries])
+    except UsageError as err:
         raise ValueError(f"tasks.{task.name}: {err}") from None
+    except Exception:  # Hydra's, for an override that does not compose: say which in one line
+        try:
+            for entry in entries:
+                check_overrides([*task.overrides, *entry.overrides])
+        except CliError as err:
+            raise ValueError(f"tasks.{task.name}: {err}") from None
+        raise
 
 
 def load_suite(suite: str | Path = "default", sets: Sequence[str] = (),
