@@ -120,12 +120,13 @@ def task_results(results: Path, task: Task, entries: Sequence[Entry]) -> dict[st
         out[name] = res
     # areas compare only over the same samples: every curve cut to the shortest run's
     lengths = [len(c) for r in out.values() for cs in r.curves.values() for c in cs.values()]
-    if lengths and min(lengths) < max(lengths):
+    cut = min(lengths, default=0)
+    if cut < max(lengths, default=0):
         for r in out.values():
             for cs in r.curves.values():
                 for seed in cs:
-                    cs[seed] = cs[seed][:min(lengths)]
-            r.samples = r.samples[:min(lengths)]
+                    cs[seed] = cs[seed][:cut]
+            r.samples = r.samples[:cut]
     return out
 
 
