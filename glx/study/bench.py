@@ -145,12 +145,13 @@ def curves_figure(board: Board, task: str, out: Path) -> Path:
                 ax.plot(res.samples, mid, style, lw=1.1, color=cmap(i % 20), label=entry)
                 ax.fill_between(res.samples, lo, hi, color=cmap(i % 20), alpha=0.08, lw=0)
             ax.axhline(1.0, color="0.5", lw=0.6, ls=":")
+            ax.set_yscale("log")  # ratios from several times random's final to a tenth
             ax.set_title(measure)
             ax.set_xlabel("samples")
             ax.grid(alpha=0.25, lw=0.5)
         axes[0][0].set_ylabel("error ÷ random's final")
         handles, labels = axes[0][0].get_legend_handles_labels()
-        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0),
+        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.04),
                    ncol=min(len(labels), 8), frameon=False)
         path = out / f"{task}.png"
         fig.savefig(path, dpi=150, bbox_inches="tight")
