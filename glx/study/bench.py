@@ -229,8 +229,9 @@ def headline(board: Board, top: int = 5, figure: str | None = None) -> list[str]
     order = board.order()
     if not order:
         return []
-    lines = [f"| place | method | mean rank over {len(board.ranked['score'])} tasks | "
-             "reachable |",
+    n, m = len(board.ranked["score"]), len(board.ranked["reachable"])
+    lines = [f"| place | method | mean rank over {n} of {len(board.suite.tasks)} tasks | "
+             f"on reachable states, over {m} task{'' if m == 1 else 's'} |",
              "|---|---|---|---|",
              *(f"| {i + 1} | {e} | {board.rank['score'][e]:.2f} | "
                f"{_fmt(board.rank['reachable'].get(e))} |" for i, e in enumerate(order[:top]))]
