@@ -127,7 +127,9 @@ class Evaluator:
     @torch.no_grad()
     def onestep(self, model: DynamicsModel) -> tuple[dict, dict]:
         """One-step RMSE (eq. 20) and MAPE (eq. 21) per GP-state dimension."""
-        mean, _ = model.predict(self.onestep_f, self.onestep_u)
+        return self._onestep_errors(model.predict(self.onestep_f, self.onestep_u)[0])
+
+    def _onestep_errors(self, mean: Tensor) -> tuple[dict, dict]:
         return (self._named(rmse(mean, self.onestep_true)),
                 self._named(mape(mean, self.onestep_true, self.mape_eps)))
 
@@ -136,11 +138,11 @@ class Evaluator:
     CALIBRATION_EDGES = (0.0, 0.1, 0.2, 0.4, 0.8, 1.6)
 
     @torch.no_grad()
-    def onestep_calibration(self, model: DynamicsModel, train_f: Tensor, train_u: Tensor
-                            ) -> dict[str, dict]:
-        """The one-step NLPD per dimension (``metrics.nlpd``) and the standardised errors
-        binned by distance from the training inputs (``metrics.calibration``)."""
-        mean, var = model.predict(self.onestep_f, self.onestep_u)
+    def onestep_calibration(self, mean: Tensor, var: Tensor, train_f: Tensor,
+                            train_u: Tensor) -> dict[str, dict]:
+        """From the one-step prediction ``mean, var`` at the evaluation's samples: the
+        one-step NLPD per dimension (``metrics.nlpd``) and the standardised errors binned
+        by distance from the training inputs (``metrics.calibration``)."""
         z = (self.onestep_true - mean) / var.clamp_min(1e-300).sqrt()
         lo, hi = self.system.feature_bounds()
         lo = torch.cat([lo, self.system.u_min])
@@ -158,11 +160,17 @@ class Evaluator:
     @torch.no_grad()
     def longterm(self, model: DynamicsModel) -> tuple[dict, dict]:
         """K-step mean rollouts (eq. 22); their RMSE (eq. 23) and MAPE (eq. 24)."""
-        f = self.longterm_f0
-        for k in range(self.longterm_steps):  # only the last state is scored
-            f, _ = model.predict(f, self.longterm_u[:, k])
+        f = self._final_state(model, self.longterm_f0, self.longterm_u)
         return (self._named(rmse(f, self.longterm_true)),
                 self._named(mape(f, self.longterm_true, self.mape_eps)))
+
+    def _final_state(self, model: DynamicsModel, f0: Tensor, actions: Tensor) -> Tensor:
+        """The last state of each ``longterm_steps``-step mean rollout (eq. 22; only it is
+        scored), `S x d_f`."""
+        f = f0
+        for k in range(self.longterm_steps):
+            f, _ = model.predict(f, actions[:, k])
+        return f
 
     def exploration(self, states: Tensor) -> float:
         """Exploration ratio (eq. 25) of visited states `N x d_x`."""
@@ -193,9 +201,7 @@ class Evaluator:
         """The reachable-state set's one-step RMSE and NLPD, long-term RMSE and both scores."""
         r = self.reachable
         mean, var = model.predict(r.onestep_f, r.onestep_u)
-        f = r.longterm_f0
-        for k in range(self.longterm_steps):
-            f, _ = model.predict(f, r.longterm_u[:, k])
+        f = self._final_state(model, r.longterm_f0, r.longterm_u)
         one, long = self._named(rmse(mean, r.onestep_true)), self._named(rmse(f, r.longterm_true))
         return {"reachable_onestep_rmse": one,
                 "reachable_onestep_nlpd": self._named(nlpd(mean, var, r.onestep_true)),
@@ -208,7 +214,9 @@ class Evaluator:
         """All accuracy metrics, their two scores and the exploration ratio (JSON-ready);
         given the training inputs ``train`` (GP states, actions), also the one-step NLPD
         and the calibration (``onestep_calibration``)."""
-        one_rmse, one_mape = self.onestep(model)
+        with torch.no_grad():
+            mean, var = model.predict(self.onestep_f, self.onestep_u)
+        one_rmse, one_mape = self._onestep_errors(mean)
         long_rmse, long_mape = self.longterm(model)
         out = {"onestep_rmse": one_rmse, "onestep_mape": one_mape,
                "longterm_rmse": long_rmse, "longterm_mape": long_mape,
@@ -216,7 +224,7 @@ class Evaluator:
                "onestep_score": self.score(one_rmse, "onestep"),
                "longterm_score": self.score(long_rmse, "longterm")}
         if train is not None:
-            out.update(self.onestep_calibration(model, *train))
+            out.update(self.onestep_calibration(mean, var, *train))
         if self.reachable is not None:
             out.update(self.on_reachable(model))
         return out
