@@ -36,7 +36,7 @@ from pathlib import Path
 
 from glx.methods.catalog import field_methods
 from glx.outputs import Record, RunDir
-from glx.study.stats import ALPHA, holm, paired
+from glx.study.stats import ALPHA, error_ratio, holm, paired, random_baseline
 from glx.study.suite import BASELINE, Entry, Suite, Task
 
 #: the measures of a curve: name -> the record's per-dimension RMSE family
@@ -83,10 +83,6 @@ def complete_records(runs: Path, method: str, seeds: Sequence[int]) -> dict[int,
     return out
 
 
-def _dims_mean(values: Mapping[str, float], base: Mapping[str, float]) -> float:
-    return statistics.fmean(values[d] / base[d] for d in base)
-
-
 def task_results(results: Path, task: Task, entries: Sequence[Entry]) -> dict[str, Result]:
     """``{entry name: Result}`` of one task, for the entries that have complete runs; ``{}``
     without complete random runs (the denominators)."""
@@ -97,9 +93,9 @@ def task_results(results: Path, task: Task, entries: Sequence[Entry]) -> dict[st
         return {}
     base = {}
     for measure, family in MEASURES.items():
-        finals = [getattr(r[-1], family) for r in rnd.values()]
-        if all(finals):
-            base[measure] = {d: statistics.fmean(f[d] for f in finals) for d in finals[0]}
+        finals = {seed: getattr(r[-1], family) for seed, r in rnd.items()}
+        if all(finals.values()):
+            base[measure] = random_baseline(finals)
     out = {}
     for name, by_seed in runs.items():
         if not by_seed:
@@ -112,7 +108,7 @@ def task_results(results: Path, task: Task, entries: Sequence[Entry]) -> dict[st
             for measure, b in base.items():
                 if all(getattr(r, MEASURES[measure]) for r in scored):
                     res.curves.setdefault(measure, {})[seed] = [
-                        _dims_mean(getattr(r, MEASURES[measure]), b) for r in scored]
+                        error_ratio(getattr(r, MEASURES[measure]), b) for r in scored]
             for key, family in NLPD.items():
                 final = getattr(scored[-1], family)
                 if final:

@@ -44,9 +44,14 @@ def random_baseline(random: Finals) -> dict[str, float]:
     return {d: statistics.fmean(v[d] for v in random.values()) for d in dims}
 
 
+def error_ratio(rmse: Mapping[str, float], base: Mapping[str, float]) -> float:
+    """One run's error ÷ random: the mean over dimensions of its RMSE ÷ ``base``'s."""
+    return statistics.fmean(rmse[d] / base[d] for d in base)
+
+
 def error_ratios(finals: Finals, base: Mapping[str, float]) -> dict[int, float]:
     """``{seed: error ÷ random}`` of one method's runs (the module docstring)."""
-    return {s: statistics.fmean(v[d] / base[d] for d in base) for s, v in finals.items()}
+    return {s: error_ratio(v, base) for s, v in finals.items()}
 
 
 class Paired(NamedTuple):
