@@ -14,7 +14,6 @@ from glx.study.blocks import write_block
 from glx.study.leaderboard import (
     MEASURES,
     Board,
-    Result,
     against_field,
     leader_tests,
     separation,
@@ -40,18 +39,18 @@ def task_table(board: Board, task: str) -> list[str]:
             "one-step | reachable long-term | reachable score (rank) | NLPD | reachable NLPD "
             "| s per run |", "|---|---|---|---|---|---|---|---|---|---|---|"]
 
-    def ranked(res: Result, entry: str, score: str) -> str:
+    def ranked(entry: str, score: str) -> str:
         place = board.task_ranks[score].get(task, {}).get(entry)
-        return _fmt(_mean(res.score(score))) + (f" ({place:g})" if place else "")
+        return _fmt(board.mean_score(task, entry, score)) + (f" ({place:g})" if place else "")
 
     for entry in sorted(board.results[task], key=lambda e: board.task_ranks["score"].get(task, {})
                         .get(e, float("inf"))):
         res = board.results[task][entry]
         rows.append(f"| {entry} | {len(res.seeds)} | {_fmt(_mean(res.area('one-step')))} | "
-                    f"{_fmt(_mean(res.area('long-term')))} | {ranked(res, entry, 'score')} | "
+                    f"{_fmt(_mean(res.area('long-term')))} | {ranked(entry, 'score')} | "
                     f"{_fmt(_mean(res.area('reachable one-step')))} | "
                     f"{_fmt(_mean(res.area('reachable long-term')))} | "
-                    f"{ranked(res, entry, 'reachable')} | "
+                    f"{ranked(entry, 'reachable')} | "
                     f"{_fmt(_mean(res.nlpd.get('nlpd', {})))} | "
                     f"{_fmt(_mean(res.nlpd.get('reachable nlpd', {})))} | "
                     f"{_fmt(_median(res.seconds))} |")
