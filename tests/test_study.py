@@ -242,11 +242,15 @@ def test_the_closed_loop_table_reads_the_records_by_hand():
         return NS(runs=[NS(records=[NS(plan=p, time={"plan": plan_s}) for p in plans])
                         for _ in range(3)])
 
-    opened = group([{"target_closest_distance": 0.5, "segment_start_error": 1.0},
-                    {"target_closest_distance": 0.2, "segment_start_error": 0.6}], 1.0)
-    closed = group([{"target_closest_distance": 0.1, "segment_start_error": 0.2,
+    opened = group([{"target_closest_distance": 0.5, "target_reached": False,
+                     "segment_start_error": 1.0},
+                    {"target_closest_distance": 0.2, "target_reached": True,
+                     "segment_start_error": 0.6}], 1.0)
+    closed = group([{"target_closest_distance": 0.1, "target_reached": True,
+                     "segment_start_error": 0.2,
                      "replan/count": 4},
-                    {"target_closest_distance": 0.3, "segment_start_error": 0.4,
+                    {"target_closest_distance": 0.3, "target_reached": False,
+                     "segment_start_error": 0.4,
                      "replan/count": 2}], 3.0)
     t = {m: {"sepa": {s: 1.0 + s for s in range(3)}} for m in ("one-step", "long-term")}
     ct = {m: {"sepa": {s: 0.5 + s for s in range(3)}} for m in ("one-step", "long-term")}

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from glx.methods.catalog import field_methods
+from glx.outputs import REACHED_WITHIN
 from glx.report import Group
 from glx.study.runs import (
     ABLATIONS,
@@ -32,8 +33,6 @@ from glx.study.stats import ALPHA, ERROR_COLUMNS, FAMILIES, cell, paired, random
 FIELD = tuple(field_methods())
 #: the setting of closed-loop execution (``glx.study.runs.SETTINGS``) and its suffix
 CLOSED = "closed"
-#: a steered target counts as reached within this distance (box half-widths = 1)
-REACHED = 0.25
 
 #: comparison.md's words on this part
 EXPLAINED = ("Errors ÷ random as in the study's comparison above, on the default model's scale: "
@@ -167,14 +166,15 @@ def _plans(group: Group) -> list[dict]:
 
 def reach_stats(group: Group) -> tuple[float, float] | None:
     """The share of an iteration's steered targets the executed rollout came within
-    ``REACHED`` of, and the median distance between the model's mean prediction of the
-    executed actions and the true state where the informative segment starts (both in
-    box half-widths); ``None`` for a method without targets."""
-    plans = [p for p in _plans(group) if "target_closest_distance" in p]
+    ``glx.outputs.REACHED_WITHIN`` of (the records' ``target_reached``), and the median
+    distance between the model's mean prediction of the executed actions and the true
+    state where the informative segment starts (both in box half-widths); ``None`` for
+    a method without targets."""
+    plans = [p for p in _plans(group) if "target_reached" in p]
     if not plans:
         return None
     errors = [p["segment_start_error"] for p in plans if "segment_start_error" in p]
-    return (statistics.fmean(p["target_closest_distance"] <= REACHED for p in plans),
+    return (statistics.fmean(p["target_reached"] for p in plans),
             statistics.median(errors) if errors else float("nan"))
 
 
@@ -191,7 +191,7 @@ def closed_loop(groups: dict[str, Group], closed: dict[str, Group],
             test = paired(ct[measure][m], t[measure][m])
             rows.append(f"| {m} | {measure} | {test.seeds} | {test.better_by:+.3g} | "
                         f"{test.p:.2g} | {test.p_opposite:.2g} |")
-    steer = [f"| method | targets reached within {REACHED} (open / closed) | segment-start "
+    steer = [f"| method | targets reached within {REACHED_WITHIN} (open / closed) | segment-start "
              "error, median (open / closed) | re-plans per iteration | plan s per run "
              "(open / closed) |", "|---|---|---|---|---|"]
     for m in both:
