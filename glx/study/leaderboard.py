@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from glx.methods.catalog import field_methods
-from glx.outputs import Record, RunDir
+from glx.study.runs import complete_runs
 from glx.study.stats import ALPHA, error_ratio, holm, paired, random_baseline
 from glx.study.suite import BASELINE, Entry, Suite, Task
 
@@ -73,20 +73,10 @@ class Result:
         return {s: statistics.fmean(a[s] for a in areas) for s in sorted(seeds)}
 
 
-def complete_records(runs: Path, method: str, seeds: Sequence[int]) -> dict[int, list[Record]]:
-    """``{seed: records}`` of the complete ``<method>_seed<k>`` run dirs among ``seeds``."""
-    out = {}
-    for seed in seeds:
-        run = RunDir(Path(runs) / f"{method}_seed{seed}")
-        if run.is_complete():
-            out[seed] = run.records()
-    return out
-
-
 def task_results(results: Path, task: Task, entries: Sequence[Entry]) -> dict[str, Result]:
     """``{entry name: Result}`` of one task, for the entries that have complete runs; ``{}``
     without complete random runs (the denominators)."""
-    runs = {e.name: complete_records(e.runs(results, task), e.method, task.seeds)
+    runs = {e.name: complete_runs(e.runs(results, task), e.method, task.seeds)
             for e in entries}
     rnd = runs.get(BASELINE) or {}
     if not rnd:

@@ -7,7 +7,7 @@ A study's runs: ``<results>/<system>/runs[_<setting>]/<method>_seed<k>/``, run d
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from glx.methods.catalog import new_methods, paper_methods
@@ -39,13 +39,18 @@ def run_name(method: str, seed: int) -> str:
     return f"{method}_seed{seed}"
 
 
-def complete_runs(runs: Path, method: str) -> dict[int, list[Record]]:
-    """``{seed: records}`` of the complete ``<method>_seed<k>`` run dirs under ``runs``."""
+def complete_runs(runs: Path, method: str, seeds: Sequence[int] | None = None
+                  ) -> dict[int, list[Record]]:
+    """``{seed: records}`` of the complete ``<method>_seed<k>`` run dirs under ``runs``,
+    in the order of ``seeds`` (default: every seed there, by dir name)."""
+    if seeds is None:
+        seeds = [int(d.name.rsplit("seed", 1)[1])
+                 for d in sorted(Path(runs).glob(f"{method}_seed*"))]
     out = {}
-    for d in sorted(Path(runs).glob(f"{method}_seed*")):
-        run = RunDir(d)
+    for seed in seeds:
+        run = RunDir(Path(runs) / run_name(method, seed))
         if run.is_complete():
-            out[int(d.name.rsplit("seed", 1)[1])] = run.records()
+            out[seed] = run.records()
     return out
 
 
