@@ -222,6 +222,17 @@ def test_an_entry_missing_on_a_task_is_not_ranked(tmp_path, board):
     assert [cut.task_ranks["score"]["double_integrator"][e] for e in kept] == [1, 2, 3]
 
 
+def test_an_entry_short_of_its_tasks_seeds_is_not_ranked(tmp_path, board):
+    import shutil
+
+    shutil.copytree(RUNS, tmp_path / "runs")
+    shutil.rmtree(tmp_path / "runs" / "pendulum" / "runs" / "greedy_seed2")
+    cut = lb.leaderboard(load_suite(SUITE, check=False), tmp_path / "runs")
+    assert cut.results["pendulum"]["greedy"].seeds == [0, 1]  # in its table, two seeds
+    assert "greedy" not in cut.rank["score"]
+    assert cut.ranked["score"] == board.ranked["score"]
+
+
 def test_against_field_counts_tasks_by_hand_and_leaves_the_fields_variants_out():
     from glx.study.suite import Suite, Task
 

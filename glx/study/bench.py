@@ -194,8 +194,8 @@ def board_lines(board: Board, figures: Path | None, link: str = "") -> list[str]
     unranked = [e for e in entries if e not in board.rank["score"]]
     lines = [f"Suite `{board.suite.name}`: {len(board.tasks)} of {len(board.suite.tasks)} "
              f"tasks with runs; {len(board.rank['score'])} of {len(entries)} entries ranked "
-             f"on {len(ranked)} tasks, the largest block of tasks × entries that all have "
-             "runs" + (f" (not ranked yet: {', '.join(unranked)})" if unranked else "")
+             f"on {len(ranked)} tasks, the largest block of tasks × entries with all of "
+             "their seeds' runs" + (f" (not ranked yet: {', '.join(unranked)})" if unranked else "")
              + (f"; {', '.join(rest)} in their tables below only" if rest else "") + ".",
              "", "### Mean ranks", "", *rank_table(board), "",
              f"The reachable mean ranks are over their own largest block: "

@@ -187,15 +187,23 @@ def leaderboard(suite: Suite, results: Path) -> Board:
     """Read every task's runs and rank the entries (the module docstring).
 
     Per score, the ranks are those of ``ranked_block``: the largest block of tasks x
-    entries all scored, each task's ranks among the block's entries alone, so that every
-    mean rank is over the same tasks and the same competitors; the other entries and tasks
-    appear in their tasks' tables without a place.
+    entries scored on every one of the task's seeds, each task's ranks among the block's
+    entries alone, so that every mean rank is over the same tasks, competitors and seeds
+    (an entry still running is not placed on a mean of its first few seeds); the other
+    entries and tasks appear in their tasks' tables without a place.
     """
     per_task = {t.name: task_results(results, t, suite.entries) for t in suite.tasks}
     board = Board(suite, per_task, {}, {}, {})
     names = [e.name for e in suite.entries]
+    seeds = {t.name: len(t.seeds) for t in suite.tasks}
+
+    def full(task: str, entry: str, score: str) -> float | None:
+        res = per_task[task].get(entry)
+        return (board.mean_score(task, entry, score)
+                if res and len(res.score(score)) == seeds[task] else None)
+
     for score in SCORES:
-        means = {t: {e: board.mean_score(t, e, score) for e in names} for t in board.tasks}
+        means = {t: {e: full(t, e, score) for e in names} for t in board.tasks}
         tasks, common = ranked_block(means, names)
         board.ranked[score] = tasks
         board.task_ranks[score] = {t: ranks({e: means[t][e] for e in common}) for t in tasks}
