@@ -292,3 +292,19 @@ def test_areas_are_over_the_same_samples_when_a_run_is_shorter(tmp_path):
     assert res["random"].samples == [24]
     full = lb.task_results(RUNS, task, suite.entries)
     assert res["greedy"].area("one-step")[0] == full["greedy"].curves["one-step"][0][0]
+
+
+def test_the_holm_floor_is_the_smallest_corrected_p():
+    """With every seed on one side, the exact two-sided signed-rank p is 2/2^n (scipy), and
+    Holm over m such p's gives m times it: the sentence appears exactly when that is >= ALPHA."""
+    from scipy.stats import wilcoxon
+
+    from glx.study.bench import holm_floor
+
+    p = wilcoxon([0.1 * (k + 1) for k in range(10)], method="exact").pvalue
+    assert p == pytest.approx(2 / 2 ** 10, rel=1e-12)  # both exact dyadic fractions
+    assert min(holm([p] * 105)) == pytest.approx(105 * p, rel=1e-12)
+    assert "0.21" in holm_floor(10, 105) and "105 pairs" in holm_floor(10, 105)
+    assert holm_floor(20, 105) == ""  # 105 · 2/2^20 = 2e-4: Holm can reject
+    assert holm_floor(10, 25) == ""  # 25 · 2/1024 = 0.049 < 0.05
+    assert holm_floor(10, 26) != ""

@@ -217,10 +217,22 @@ def board_lines(board: Board, figures: Path | None, link: str = "") -> list[str]
                   f"{seeds[task]} seeds)", "", *task_table(board, task), "",
                   f"Pairs of entries told apart (two-sided paired Wilcoxon p < {ALPHA}; "
                   f"after Holm over the pairs): by the score {box[0]} of {box[2]} ({box[1]}), "
-                  f"by the reachable score {visited[0]} of {visited[2]} ({visited[1]}).", ""]
+                  f"by the reachable score {visited[0]} of {visited[2]} ({visited[1]})."
+                  + holm_floor(seeds[task], max(box[2], visited[2])), ""]
         if figures is not None:
             lines += [f"![curves, {task}]({link}{figures.name}/{task}.png)", ""]
     return lines
+
+
+def holm_floor(seeds: int, pairs: int) -> str:
+    """The sentence saying when Holm's correction cannot reject at all: with n seeds the
+    exact two-sided signed-rank p is at least 2 / 2^n (every seed on one side), so Holm's
+    smallest adjusted p over m pairs is m · 2 / 2^n; '' where it can fall below ALPHA."""
+    floor = pairs * 2 / 2 ** seeds
+    if pairs == 0 or floor < ALPHA:
+        return ""
+    return (f" At {seeds} seeds no pair can pass Holm over {pairs} pairs: the smallest "
+            f"two-sided p is 2/2^{seeds}, so the smallest corrected one is {floor:.2g}.")
 
 
 def headline(board: Board, top: int = 5, figure: str | None = None) -> list[str]:
