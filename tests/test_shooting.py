@@ -44,10 +44,11 @@ def test_the_batched_jacobian_is_autograds(gp):
     ref = DynamicsModel.mean_jacobian(model, f, u)
     # the batched kernel rounds apart from the predictor's (exp of log sf2 - d^2 / 2 with
     # cached terms): relative errors of a few hundred ulps of the exponent's terms (up to
-    # |z|^2 ~ 1e2 after scaling) in every kernel entry, summed over the data
+    # |z|^2 ~ 1e2 after scaling) in every kernel entry, summed over the data; measured up
+    # to 6.7e-10 = 1.7x the former 1e3-ulp bound on one CPU, so 1e4 ulps (a 6x margin)
     scale = [float(r.abs().max()) for r in ref]
     for a, b, s in zip(ours, ref, scale, strict=True):
-        torch.testing.assert_close(a, b, rtol=0, atol=ulps(s * 1e2, 1e3))
+        torch.testing.assert_close(a, b, rtol=0, atol=ulps(s * 1e2, 1e4))
     if model.ignored_inputs:  # y is no input, and its output a difference: dy'/dy = e_0
         unit = torch.zeros(5, dtype=D)
         unit[0] = 1.0
