@@ -29,6 +29,8 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
+from glx.outputs import DATA, MODEL
+
 ROOT = Path(__file__).resolve().parents[1]
 TASK = ["system=dmc", "system.task=reacher/easy"]
 METHODS = ("random", "greedy", "sepa")
@@ -66,7 +68,7 @@ def dimension_areas(results: Path) -> list[str]:
 
 def run(out: Path, method: str, seed: int) -> Path:
     run_dir = out / f"{method}_seed{seed}"
-    if not (run_dir / "model.pt").is_file():
+    if not (run_dir / MODEL).is_file():
         subprocess.run([sys.executable, "-m", "glx", *TASK, f"method={method}", f"seed={seed}",
                         "progress=false", f"hydra.run.dir={run_dir}"], check=True,
                        stdout=subprocess.DEVNULL)
@@ -98,7 +100,7 @@ def stop_rows(out: Path, seeds: list[int]) -> list[str]:
                 s, c, v = (names.index(n) for n in ("sin_wrist", "cos_wrist", "shoulder_dot"))
                 wrist = torch.atan2(x[:, s], x[:, c]).abs()
                 stop = float(system.box_high[1])  # the wrist's range, the box's own bound
-            data = np.load(run_dir / "data.npz")["x"]
+            data = np.load(run_dir / DATA)["x"]
             at_stop = float(np.mean(np.abs(np.arctan2(data[:, s], data[:, c])) > stop - 0.1))
             ls = model.lengthscale.detach()
             mean, _ = model.predict(system.features(x), u)

@@ -1,7 +1,11 @@
 """Every mistake is one line, exit status 2, with nothing left behind — the table of bad
 inputs in docs/usage.md is this test's output.
 
-Each input runs as ``python -m glx <input>`` in an empty directory. ``docs/usage.md``
+Each input runs through ``python -m glx``'s entry point (``glx.__main__.cli``) in an
+empty directory, in this process: each one as a subprocess paid a fresh import of torch,
+about 5 s apiece on a slow CI machine (28 inputs, 300 s of the whole suite's time).
+``tests/test_reliability.py`` runs refusals as real ``python -m glx`` subprocesses
+(exit status, stderr). ``docs/usage.md``
 holds the table in its block ``bad-inputs`` (``<!-- bad-inputs:begin -->`` ...
 ``<!-- bad-inputs:end -->``); the test fails if it is out of date, and
 ``GLX_WRITE_DOCS=1 pytest tests/test_bad_inputs.py`` writes it anew.
@@ -9,17 +13,18 @@ holds the table in its block ``bad-inputs`` (``<!-- bad-inputs:begin -->`` ...
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from glx.__main__ import cli
 from glx.study.blocks import write_block
 
 ROOT = Path(__file__).resolve().parents[1]
-ENV = {**os.environ, "MUJOCO_GL": "disable", "OMP_NUM_THREADS": "1"}
 USAGE = ROOT / "docs" / "usage.md"
 BAD_XML = "<mujoco><worldbody><body><joint type='hinge' foo='1'/></body></worldbody></mujoco>"
 FREE_XML = ("<mujoco><worldbody><body name='torso'><freejoint/><geom size='0.1'/></body>"
@@ -69,11 +74,20 @@ def _run(args: list[str], where: Path) -> tuple[int, list[str], list[str]]:
     (where / "conf/method").mkdir(parents=True)
     (where / "conf/method/mine.yaml").write_text(OWN_METHOD)
     args = [a.replace("{dir}", str(where)) for a in args]
-    proc = subprocess.run([sys.executable, "-m", "glx", *args], cwd=work, env=ENV,
-                          capture_output=True, text=True, timeout=300)
-    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    stderr, here, argv = io.StringIO(), Path.cwd(), sys.argv
+    os.chdir(work)
+    try:
+        with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
+            cli(args)
+        code = 0
+    except SystemExit as exit_:
+        code = exit_.code
+    finally:
+        os.chdir(here)
+        sys.argv = argv
+    lines = [ln for ln in stderr.getvalue().splitlines() if ln.strip()]
     left = sorted(str(p.relative_to(work)) for p in work.rglob("*"))
-    return proc.returncode, lines, left
+    return code, lines, left
 
 
 def _table(rows: list[tuple[str, list[str], str]]) -> str:
