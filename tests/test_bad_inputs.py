@@ -2,10 +2,10 @@
 inputs in docs/usage.md is this test's output.
 
 Each input runs through ``python -m glx``'s entry point (``glx.__main__.cli``) in an
-empty directory, in this process: each one as a subprocess paid a fresh import of torch,
-about 5 s apiece on a slow CI machine (28 inputs, 300 s of the whole suite's time).
-``tests/test_reliability.py`` runs refusals as real ``python -m glx`` subprocesses
-(exit status, stderr). ``docs/usage.md``
+empty directory, all of them one after the other in one child process: a subprocess per
+input paid a fresh import of torch, about 5 s apiece on a slow CI machine (28 inputs,
+300 s of the whole suite's time). ``tests/test_reliability.py`` runs refusals as
+separate ``python -m glx`` commands. ``docs/usage.md``
 holds the table in its block ``bad-inputs`` (``<!-- bad-inputs:begin -->`` ...
 ``<!-- bad-inputs:end -->``); the test fails if it is out of date, and
 ``GLX_WRITE_DOCS=1 pytest tests/test_bad_inputs.py`` writes it anew.
@@ -13,18 +13,21 @@ holds the table in its block ``bad-inputs`` (``<!-- bad-inputs:begin -->`` ...
 
 from __future__ import annotations
 
-import contextlib
-import io
+import json
 import os
+import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from glx.__main__ import cli
 from glx.study.blocks import write_block
 
+# its module-scoped fixtures are built once: its tests share one xdist worker
+pytestmark = pytest.mark.xdist_group(__name__)
+
 ROOT = Path(__file__).resolve().parents[1]
+ENV = {**os.environ, "MUJOCO_GL": "disable", "OMP_NUM_THREADS": "1"}
 USAGE = ROOT / "docs" / "usage.md"
 BAD_XML = "<mujoco><worldbody><body><joint type='hinge' foo='1'/></body></worldbody></mujoco>"
 FREE_XML = ("<mujoco><worldbody><body name='torso'><freejoint/><geom size='0.1'/></body>"
@@ -66,28 +69,48 @@ INPUTS = [
 ]
 
 
-def _run(args: list[str], where: Path) -> tuple[int, list[str], list[str]]:
-    work = where / "cwd"
-    work.mkdir()
-    (where / "bad.xml").write_text(BAD_XML)
-    (where / "free.xml").write_text(FREE_XML)
-    (where / "conf/method").mkdir(parents=True)
-    (where / "conf/method/mine.yaml").write_text(OWN_METHOD)
-    args = [a.replace("{dir}", str(where)) for a in args]
-    stderr, here, argv = io.StringIO(), Path.cwd(), sys.argv
+#: run in one child process: each input through ``glx.__main__.cli`` in its own empty
+#: directory, its exit status and stderr written to a JSON file (Hydra configures
+#: logging and global state per run, which must not touch pytest's own process)
+DRIVER = """
+import contextlib, io, json, os, sys
+from glx.__main__ import cli
+jobs, target, out = json.load(open(sys.argv[1])), sys.argv[2], []  # cli sets sys.argv
+for args, work in jobs:
     os.chdir(work)
+    stderr = io.StringIO()
     try:
-        with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
+        with contextlib.redirect_stderr(stderr):
             cli(args)
         code = 0
     except SystemExit as exit_:
         code = exit_.code
-    finally:
-        os.chdir(here)
-        sys.argv = argv
-    lines = [ln for ln in stderr.getvalue().splitlines() if ln.strip()]
-    left = sorted(str(p.relative_to(work)) for p in work.rglob("*"))
-    return code, lines, left
+    out.append((code, stderr.getvalue()))
+json.dump(out, open(target, "w"))
+"""
+
+
+def _run_all(inputs: list[list[str]], root: Path) -> list[tuple[int, list[str], list[str]]]:
+    """``(exit status, stderr's lines, what was left in the cwd)`` per input."""
+    jobs = []
+    for k, args in enumerate(inputs):
+        where = root / f"bad{k}"
+        (where / "cwd").mkdir(parents=True)
+        (where / "bad.xml").write_text(BAD_XML)
+        (where / "free.xml").write_text(FREE_XML)
+        (where / "conf/method").mkdir(parents=True)
+        (where / "conf/method/mine.yaml").write_text(OWN_METHOD)
+        jobs.append(([a.replace("{dir}", str(where)) for a in args], str(where / "cwd")))
+    (root / "jobs.json").write_text(json.dumps(jobs))
+    proc = subprocess.run([sys.executable, "-c", DRIVER, str(root / "jobs.json"),
+                           str(root / "said.json")], env=ENV, timeout=600, text=True,
+                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out, said = [], json.loads((root / "said.json").read_text())
+    for (code, stderr), (_, work) in zip(said, jobs, strict=True):
+        left = sorted(str(p.relative_to(work)) for p in Path(work).rglob("*"))
+        out.append((code, [ln for ln in stderr.splitlines() if ln.strip()], left))
+    return out
 
 
 def _table(rows: list[tuple[str, list[str], str]]) -> str:
@@ -102,12 +125,12 @@ def _table(rows: list[tuple[str, list[str], str]]) -> str:
 
 @pytest.fixture(scope="module")
 def outcomes(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bad")
     out = []
-    for what, args in INPUTS:
-        where = tmp_path_factory.mktemp("bad")
-        code, lines, left = _run(args, where)
+    for k, ((what, args), (code, lines, left)) in enumerate(
+            zip(INPUTS, _run_all([args for _, args in INPUTS], root), strict=True)):
         said = lines[-1] if lines else ""
-        out.append((what, args, code, lines, left, said.replace(str(where), "DIR")))
+        out.append((what, args, code, lines, left, said.replace(str(root / f"bad{k}"), "DIR")))
     return out
 
 

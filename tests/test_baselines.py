@@ -22,6 +22,9 @@ from glx.planning.baselines import (
 from glx.planning.covariances import ReferenceSet
 from glx.systems import CartPole
 
+# its module-scoped fixtures are built once: its tests share one xdist worker
+pytestmark = pytest.mark.xdist_group(__name__)
+
 D = torch.float64
 
 

@@ -3,6 +3,9 @@
 The covariance is held to GPyTorch's full posterior covariance; the log-determinant
 and the mutual information to entropies of ``torch.distributions`` Gaussians built
 from that covariance: I(y; f) = H(y) - H(y | f) and I(y; g) = H(y) + H(g) - H(y, g).
+
+# its module-scoped fixtures are built once: its tests share one xdist worker
+pytestmark = pytest.mark.xdist_group(__name__)
 """
 
 from __future__ import annotations

@@ -1,6 +1,9 @@
 """The benchmark: its suite files, its driver's resume logic, and the leaderboard rebuilt
 from a small committed sweep (tests/data/bench/: 2 tasks × 4 entries × 3 seeds, two
 iterations each) with one task's ranks and one entry's mean rank recomputed by hand from
+
+# its module-scoped fixtures are built once: its tests share one xdist worker
+pytestmark = pytest.mark.xdist_group(__name__)
 the runs' metrics.jsonl."""
 
 from __future__ import annotations

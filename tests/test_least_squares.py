@@ -10,6 +10,9 @@ from tolerances import ulps
 
 from glx.planning.least_squares import solve_bounded
 
+# its module-scoped fixtures are built once: its tests share one xdist worker
+pytestmark = pytest.mark.xdist_group(__name__)
+
 D = torch.float64
 
 

@@ -17,6 +17,9 @@ from glx.build import build
 from glx.outputs import MACHINE_KEYS
 from glx.run import run
 
+# its module-scoped fixtures are built once: its tests share one xdist worker
+pytestmark = pytest.mark.xdist_group(__name__)
+
 
 def _load(out):
     with np.load(out / "data.npz") as npz:

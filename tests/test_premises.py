@@ -18,6 +18,9 @@ from glx.evaluation import entropy_sum
 from glx.outputs import REACHED_WITHIN
 from glx.run import run
 
+# its module-scoped fixtures are built once: its tests share one xdist worker
+pytestmark = pytest.mark.xdist_group(__name__)
+
 D = torch.float64
 
 

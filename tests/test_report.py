@@ -21,6 +21,9 @@ from glx.report import load_sweep
 from glx.report.__main__ import main as report_main
 from glx.run import run
 
+# its module-scoped fixtures are built once: its tests share one xdist worker
+pytestmark = pytest.mark.xdist_group(__name__)
+
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOK = ROOT / "notebooks" / "reproduce_figures.ipynb"
 ENV = {**os.environ, "MUJOCO_GL": "disable", "OMP_NUM_THREADS": "1"}

@@ -19,6 +19,9 @@ from glx.planning.objectives import reach_cost, reach_residuals
 from glx.planning.shooting import _Lifted, solve_shooting
 from glx.systems import CartPole
 
+# its module-scoped fixtures are built once: its tests share one xdist worker
+pytestmark = pytest.mark.xdist_group(__name__)
+
 D = torch.float64
 
 

@@ -171,3 +171,14 @@ def test_benchmarks_use_public_glx_names_and_patch_nothing():
                     node.func.id == "setattr":
                 bad.append(f"{where} calls setattr")
     assert not bad, f"benchmarks reach into glx's internals: {bad}"
+
+
+def test_a_module_with_module_scoped_fixtures_keeps_its_tests_in_one_worker():
+    """``pytest`` spreads tests over the cores one by one (pyproject's addopts); a module
+    whose fixtures are module-scoped (a sweep, a finished run) is marked to stay in one
+    worker, or every worker that gets one of its tests builds them again."""
+    mark = "pytestmark = pytest.mark.xdist_group(__name__)"
+    unmarked = [p.name for p in sorted((ROOT / "tests").glob("test_*.py"))
+                if re.search(r"scope=[\"'](module|session)[\"']", p.read_text())
+                and mark not in p.read_text()]
+    assert not unmarked, f"module-scoped fixtures without `{mark}`: {unmarked}"

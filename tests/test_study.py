@@ -26,6 +26,9 @@ from glx.study.stats import (
     verdict,
 )
 
+# its module-scoped fixtures are built once: its tests share one xdist worker
+pytestmark = pytest.mark.xdist_group(__name__)
+
 DIMS = ("y", "theta")
 
 
