@@ -126,9 +126,18 @@ def test_the_objectives_have_exact_gradients(fitted):
                lambda a: mutual_information(model, f0, a, reference)):
         a = a0.clone().requires_grad_(True)
         (grad,) = torch.autograd.grad(fn(a).sum(), a)
-        eps = 1e-3  # a five-point stencil: error ~eps^4, above the objectives' rounding
-        for k in range(5):
+
+        def fd(k: int, eps: float, fn=fn) -> float:  # five-point stencil: truncation ~eps^4
             d = torch.zeros_like(a0)
             d[0, k, 0] = eps
-            fd = (8 * (fn(a0 + d) - fn(a0 - d)) - (fn(a0 + 2 * d) - fn(a0 - 2 * d))) / (12 * eps)
-            assert float(grad[0, k, 0]) == pytest.approx(float(fd), rel=1e-4, abs=1e-8)
+            return float((8 * (fn(a0 + d) - fn(a0 - d))
+                          - (fn(a0 + 2 * d) - fn(a0 - 2 * d))) / (12 * eps))
+
+        for k in range(5):
+            # the stencil's own error, measured: the log-determinants of near-singular
+            # covariances (noise at its 1e-6 floor) round at ~1e-10, which the stencil
+            # divides by eps (5.7e-8 seen on a CI machine, two threads); the two step
+            # sizes differ by about that much, a wrong gradient by far more
+            fine, coarse = fd(k, 1e-3), fd(k, 2e-3)
+            tol = 1e-4 * abs(fine) + 10 * abs(fine - coarse) + 1e-12
+            assert abs(float(grad[0, k, 0]) - fine) <= tol, (k, float(grad[0, k, 0]), fine, coarse)
