@@ -3,9 +3,6 @@
 The covariance is held to GPyTorch's full posterior covariance; the log-determinant
 and the mutual information to entropies of ``torch.distributions`` Gaussians built
 from that covariance: I(y; f) = H(y) - H(y | f) and I(y; g) = H(y) + H(g) - H(y, g).
-
-# its module-scoped fixtures are built once: its tests share one xdist worker
-pytestmark = pytest.mark.xdist_group(__name__)
 """
 
 from __future__ import annotations
@@ -21,6 +18,9 @@ from glx.models import ExactGPModel
 from glx.models.gpytorch_reference import exact_settings, fitted_gpytorch_model
 from glx.planning.objectives import ReferenceSet, mutual_information, trajectory_information
 from glx.systems import CartPole
+
+# its module-scoped fixtures are built once: its tests share one xdist worker
+pytestmark = pytest.mark.xdist_group(__name__)
 
 D = torch.float64
 

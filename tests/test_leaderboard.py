@@ -1,9 +1,6 @@
 """The benchmark: its suite files, its driver's resume logic, and the leaderboard rebuilt
 from a small committed sweep (tests/data/bench/: 2 tasks × 4 entries × 3 seeds, two
 iterations each) with one task's ranks and one entry's mean rank recomputed by hand from
-
-# its module-scoped fixtures are built once: its tests share one xdist worker
-pytestmark = pytest.mark.xdist_group(__name__)
 the runs' metrics.jsonl."""
 
 from __future__ import annotations
@@ -22,6 +19,9 @@ from glx.study.__main__ import main as study_main
 from glx.study.runs import SETTINGS
 from glx.study.stats import holm
 from glx.study.suite import Entry, load_suite
+
+# its module-scoped fixtures are built once: its tests share one xdist worker
+pytestmark = pytest.mark.xdist_group(__name__)
 
 DATA = Path(__file__).parent / "data" / "bench"
 SUITE, RUNS = DATA / "suite.yaml", DATA / "runs"

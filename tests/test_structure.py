@@ -178,7 +178,12 @@ def test_a_module_with_module_scoped_fixtures_keeps_its_tests_in_one_worker():
     whose fixtures are module-scoped (a sweep, a finished run) is marked to stay in one
     worker, or every worker that gets one of its tests builds them again."""
     mark = "pytestmark = pytest.mark.xdist_group(__name__)"
+
+    def marked(tree: ast.Module) -> bool:  # the statement itself, not its text in a docstring
+        return any(isinstance(node, ast.Assign) and ast.unparse(node) == mark
+                   for node in tree.body)
+
     unmarked = [p.name for p in sorted((ROOT / "tests").glob("test_*.py"))
                 if re.search(r"scope=[\"'](module|session)[\"']", p.read_text())
-                and mark not in p.read_text()]
+                and not marked(ast.parse(p.read_text()))]
     assert not unmarked, f"module-scoped fixtures without `{mark}`: {unmarked}"
