@@ -17,6 +17,7 @@ from glx.methods.base import Method
 from glx.models.base import DynamicsModel
 from glx.outputs import DATA, MODEL, PATHS, PHASES, Record, RunDir, save_checkpoint
 from glx.runlog import RunLogger, peak_rss_mb, phase_timer
+from glx.signals import uninterrupted
 from glx.systems.base import System
 
 
@@ -92,12 +93,13 @@ class Loop(NamedTuple):
             with phase_timer(times, "fit"):
                 extra["fit_init"] = self._fit()
         if fresh and cfg.eval_initial:
-            self.logger.log(Record(iteration=0, n_samples=len(data),
-                                   **self.evaluator(model, data.visited(),
-                                                    (self.system.features(data.x), data.u)),
-                                   **extra,
-                                   time=dict(times), wall_s=self.clock(),
-                                   peak_rss_mb=peak_rss_mb()))
+            record = Record(iteration=0, n_samples=len(data),
+                            **self.evaluator(model, data.visited(),
+                                             (self.system.features(data.x), data.u)),
+                            **extra, time=dict(times), wall_s=self.clock(),
+                            peak_rss_mb=peak_rss_mb())
+            with uninterrupted():
+                self.logger.log(record)
             times, extra = {}, {}  # reported by iteration 0
         desc = f"{type(self.method).__name__} {cfg.system_name}"
         for i in tqdm(range(start, int(cfg.n_iter) + 1), desc=desc, unit="iter",
@@ -109,13 +111,14 @@ class Loop(NamedTuple):
             with phase_timer(times, "evaluate"):
                 metrics = self.evaluator(model, data.visited(),
                                          (self.system.features(data.x), data.u))
-            self.logger.log(Record(iteration=i, n_samples=len(data), **metrics, **explored,
-                                   fit=fit, **extra,
-                                   time={k: times.get(k, 0.0) for k in PHASES},
-                                   wall_s=self.clock(), peak_rss_mb=peak_rss_mb()))
-            model.save(self.out / MODEL)
-            save_checkpoint(self.out, {
-                "iteration": i, "data": data.state_dict(), "model": model.saved_state(),
-                "method_generator": self.method_gen.get_state()})
+            record = Record(iteration=i, n_samples=len(data), **metrics, **explored, fit=fit,
+                            **extra, time={k: times.get(k, 0.0) for k in PHASES},
+                            wall_s=self.clock(), peak_rss_mb=peak_rss_mb())
+            with uninterrupted():  # the record, the model and the checkpoint: all or none
+                self.logger.log(record)
+                model.save(self.out / MODEL)
+                save_checkpoint(self.out, {
+                    "iteration": i, "data": data.state_dict(), "model": model.saved_state(),
+                    "method_generator": self.method_gen.get_state()})
             times, extra = {}, {}
         self.logger.finish()

@@ -17,8 +17,8 @@ import torch
 from conftest import ROLLOUT as L
 from conftest import SHRINK, compose_cfg, read_metrics
 
-from glx.errors import UsageError
-from glx.outputs import DATA, MACHINE_KEYS, RunDir
+from glx.errors import RunInterrupted, UsageError
+from glx.outputs import DATA, MACHINE_KEYS, RunDir, load_checkpoint
 from glx.run import run
 
 ENV = {**os.environ, "MUJOCO_GL": "disable"}
@@ -193,7 +193,7 @@ def test_a_signal_saves_prints_the_resume_command_and_exits(tmp_path, signum):
         time.sleep(0.05)
     proc.send_signal(signum)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 128 + signum
+    assert proc.returncode == 128 + signum, err[-3000:]
     assert "Traceback" not in err
     (line,) = [line for line in err.splitlines() if line.startswith("glx: interrupted")]
     command = line.split("resume with: ", 1)[1]
@@ -204,6 +204,36 @@ def test_a_signal_saves_prints_the_resume_command_and_exits(tmp_path, signum):
     # every rollout of a completed iteration is in data.npz (and maybe the next one's)
     assert np.bincount(data["iteration"])[: len(done) + 1].tolist() == [L] * (len(done) + 1)
     assert list((out / "tb").glob("events.out.tfevents.*"))
+
+
+def test_a_signal_during_an_iterations_bookkeeping_stops_the_run_after_it(small_cfg, tmp_path,
+                                                                          monkeypatch):
+    """SIGTERM as iteration 1's record starts to be written: the record (metrics.jsonl and
+    TensorBoard), the model and the checkpoint are all written, then the run stops
+    (``glx.signals.uninterrupted``). Raised at once, the ``Stop`` could leave TensorBoard's
+    writer queue broken, and closing the writer then raised in its place (CI saw status 1)."""
+    import threading
+
+    import glx.runlog
+
+    assert threading.current_thread() is threading.main_thread()  # else no handler is set
+    real, sent = glx.runlog.RunLogger.log, []
+
+    def log(self, record):
+        if record.iteration == 1 and not sent:
+            sent.append(signal.SIGTERM)
+            os.kill(os.getpid(), signal.SIGTERM)  # its handler runs before the next line
+        real(self, record)
+
+    monkeypatch.setattr(glx.runlog.RunLogger, "log", log)
+    out = tmp_path / "run"
+    with pytest.raises(RunInterrupted) as info:
+        run(small_cfg("method=random", "n_iter=3"), output_dir=out)
+    assert sent and info.value.exit_code == 128 + signal.SIGTERM
+    assert info.value.last_iteration == 1
+    assert [r["iteration"] for r in read_metrics(out / "metrics.jsonl")][-1] == 1
+    assert load_checkpoint(RunDir(out))["iteration"] == 1
+    assert RunDir(out).description().status == "interrupted"
 
 
 # ---------------------------------------------------------------- faults
