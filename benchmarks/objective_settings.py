@@ -1,6 +1,6 @@
 """Closed-loop intervals, ``mi`` with delta targets, and the objectives' settings, measured.
 
-    python benchmarks/objective_settings.py --runs DIR [--jobs 2]
+    python benchmarks/objective_settings.py --runs DIR [--jobs 2] [--only NAME ...]
     python benchmarks/objective_settings.py --runs DIR --report-only
 
 Three experiments, each through ``python -m glx.study run`` (resumable) into ``DIR``, and
@@ -63,8 +63,10 @@ RUNS = {
 }
 
 
-def run(out: Path, jobs: int) -> None:
+def run(out: Path, jobs: int, only: list[str]) -> None:
     for name, (systems, seeds, methods, setting, overrides) in RUNS.items():
+        if only and name not in only:
+            continue
         cmd = [sys.executable, "-m", "glx.study", "run", *systems, "--seeds", seeds,
                "--methods", *methods, "--results", str(out / name), "--only-runs",
                "--jobs", str(jobs), *(["--setting", setting] if setting else []),
@@ -166,12 +168,17 @@ def main() -> None:
     parser.add_argument("--runs", type=Path, required=True)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--report-only", action="store_true")
+    parser.add_argument("--only", nargs="+", default=[], metavar="NAME",
+                        help=f"run only these experiments: {', '.join(RUNS)}")
     parser.add_argument("--intro", type=Path, help="findings (markdown) put above the tables")
     parser.add_argument("--results", type=Path,
                         default=ROOT / "benchmarks/results/objective_settings.md")
     args = parser.parse_args()
+    unknown = [n for n in args.only if n not in RUNS]
+    if unknown:
+        parser.error(f"--only {' '.join(unknown)}: no such experiment; one of {', '.join(RUNS)}")
     if not args.report_only:
-        run(args.runs, args.jobs)
+        run(args.runs, args.jobs, args.only)
     intro = args.intro.read_text().rstrip().splitlines() if args.intro else []
     lines = ["# Closed-loop intervals, mi with delta targets, the objectives' settings", "",
              f"`python benchmarks/objective_settings.py --runs {args.runs}` (two runs at a time "
