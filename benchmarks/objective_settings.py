@@ -33,6 +33,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from glx.outputs import REACHED_WITHIN
 from glx.study.runs import complete_runs, runs_dir
 from glx.study.stats import FAMILIES, error_ratios, paired, random_baseline
 
@@ -121,7 +122,37 @@ def interval_section(out: Path) -> list[str]:
                             ("k=20", runs_dir(out / "k20", "cartpole"))):
             versus(rows, f"{m}, {label}", ratios(runs, m, base), open_loop, f"{m}, open loop")
     return ["## 1. The re-plan interval on the cart-pole", "",
-            "Seeds 0-19; k = 10 and open loop are the study's runs.", "", *rows, ""]
+            "Seeds 0-19; k = 10 and open loop are the study's runs.", "", *rows, "",
+            *interval_effects(out)]
+
+
+def interval_effects(out: Path) -> list[str]:
+    """What the interval changes besides the errors: the final exploration ratio (eq. 25,
+    mean over seeds), the share of steered targets reached and the model's error where
+    the informative segment starts (box half-widths, median over every iteration of every
+    seed: the study's statistics, ``glx.study.beyond.reach_stats``), and the median
+    planning seconds a run."""
+    rows = ["| method | k | seeds | exploration ratio | targets reached within "
+            f"{REACHED_WITHIN} | segment-start error | plan s / run |",
+            "|---|---|---|---|---|---|---|"]
+    for m in ("sepa", "iglob", "reach"):
+        for label, runs in (("open loop", runs_dir(RESULTS, "cartpole")),
+                            ("20", runs_dir(out / "k20", "cartpole")),
+                            ("10", runs_dir(RESULTS, "cartpole", "closed")),
+                            ("5", runs_dir(out / "k5", "cartpole"))):
+            done = complete_runs(runs, m)
+            if not done:
+                continue
+            plans = [x.plan for r in done.values() for x in r if x.plan]
+            explore = statistics.fmean(r[-1].exploration_ratio for r in done.values())
+            reached = [p["target_reached"] for p in plans if "target_reached" in p]
+            start = [p["segment_start_error"] for p in plans if "segment_start_error" in p]
+            plan = statistics.median(sum(x.time["plan"] for x in r) for r in done.values())
+            rows.append(f"| {m} | {label} | {len(done)} | {explore:.4f} | "
+                        f"{f'{statistics.fmean(reached):.0%}' if reached else '–'} | "
+                        f"{statistics.median(start):.2f} | {plan:.0f} |")
+    return ["What the interval changes besides the errors (reach's segment is its scored "
+            "one; it steers to no target):", "", *rows, ""]
 
 
 def mi_delta_section(out: Path) -> list[str]:
