@@ -22,7 +22,8 @@ Three experiments, each through ``python -m glx.study run`` (resumable) into ``D
 
 Every number is the study's error ÷ random (``glx.study.stats``: final RMSE per dimension
 over the default model's random runs, averaged), and every comparison a one-sided paired
-Wilcoxon test over the seeds both sides have, both ways.
+Wilcoxon test over the seeds both sides have, both ways, with Holm's adjustment over each
+table's tests.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from pathlib import Path
 
 from glx.outputs import REACHED_WITHIN
 from glx.study.runs import complete_runs, runs_dir
-from glx.study.stats import FAMILIES, error_ratios, paired, random_baseline
+from glx.study.stats import FAMILIES, error_ratios, holm, paired, random_baseline
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results"
@@ -94,27 +95,35 @@ def _mean(values: dict[int, float]) -> str:
     return f"{statistics.fmean(values.values()):.3g}" if values else "–"
 
 
-def versus(rows: list[str], label: str, mine: dict[str, dict[int, float]],
+def versus(rows: list[tuple], label: str, mine: dict[str, dict[int, float]],
            other: dict[str, dict[int, float]], other_label: str) -> None:
-    """Rows of "``label`` better than ``other_label``" on both errors."""
+    """The comparisons "``label`` better than ``other_label``" on both errors, added to
+    ``rows`` (``table`` writes them)."""
     for f, name in zip(FAMILIES, ("one-step", "long-term"), strict=True):
-        if not mine[f] or not other[f]:
-            continue
-        t = paired(mine[f], other[f])
-        rows.append(f"| {label} | {other_label} | {name} | {t.seeds} | {_mean(mine[f])} | "
-                    f"{_mean(other[f])} | {t.wins} | {t.p:.2g} | {t.p_opposite:.2g} |")
+        if mine[f] and other[f]:
+            rows.append((label, other_label, name, _mean(mine[f]), _mean(other[f]),
+                         paired(mine[f], other[f])))
 
 
-HEADER = ["| variant | against | error | seeds | variant's error ÷ random | other's | "
-          "variant better on | p (variant better) | p (other better) |",
-          "|---|---|---|---|---|---|---|---|---|"]
+def table(rows: list[tuple]) -> list[str]:
+    """The comparisons as a markdown table, with Holm's adjusted p over the table's
+    tests, both directions of each."""
+    adjusted = holm([p for *_, t in rows for p in (t.p, t.p_opposite)])
+    lines = ["| variant | against | error | seeds | variant's error ÷ random | other's | "
+             "variant better on | p (variant better) | p (other better) | Holm: variant "
+             "better | Holm: other better |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for k, (label, other, name, mine, theirs, t) in enumerate(rows):
+        lines.append(f"| {label} | {other} | {name} | {t.seeds} | {mine} | {theirs} | "
+                     f"{t.wins} | {t.p:.2g} | {t.p_opposite:.2g} | {adjusted[2 * k]:.2g} | "
+                     f"{adjusted[2 * k + 1]:.2g} |")
+    return lines
 
 
 def interval_section(out: Path) -> list[str]:
     base = baseline(runs_dir(RESULTS, "cartpole"))
     if base is None:
         return []
-    rows = list(HEADER)
+    rows: list[tuple] = []
     for m in ("sepa", "iglob", "reach"):
         open_loop = ratios(runs_dir(RESULTS, "cartpole"), m, base)
         for label, runs in (("k=5", runs_dir(out / "k5", "cartpole")),
@@ -122,7 +131,7 @@ def interval_section(out: Path) -> list[str]:
                             ("k=20", runs_dir(out / "k20", "cartpole"))):
             versus(rows, f"{m}, {label}", ratios(runs, m, base), open_loop, f"{m}, open loop")
     return ["## 1. The re-plan interval on the cart-pole", "",
-            "Seeds 0-19; k = 10 and open loop are the study's runs.", "", *rows, "",
+            "Seeds 0-19; k = 10 and open loop are the study's runs.", "", *table(rows), "",
             *interval_effects(out)]
 
 
@@ -160,7 +169,7 @@ def mi_delta_section(out: Path) -> list[str]:
     if base is None:
         return []
     delta = runs_dir(RESULTS, "cartpole", "delta")
-    rows = list(HEADER)
+    rows: list[tuple] = []
     study_mi = ratios(delta, "mi", base)
     paper = {p: ratios(delta, p, base) for p in PAPER}
     for name in ("mi_r1024", "mi_maxiter800", "mi_seeded"):
@@ -172,7 +181,7 @@ def mi_delta_section(out: Path) -> list[str]:
         versus(rows, "mi (study)", study_mi, paper[p], p)
     return ["## 2. `mi` with `model.target=delta` on the cart-pole", "",
             "Seeds 0-19, every side with delta targets, on the default model's random scale.",
-            "", *rows, ""]
+            "", *table(rows), ""]
 
 
 def settings_section(out: Path) -> list[str]:
@@ -186,11 +195,11 @@ def settings_section(out: Path) -> list[str]:
         base = baseline(runs_dir(out / "settings_base", system))
         if base is None:
             continue
-        rows = list(HEADER)
+        rows: list[tuple] = []
         for name, m, label in pairs:
             versus(rows, f"{m}, {label}", ratios(runs_dir(out / name, system), m, base),
                    ratios(runs_dir(out / "settings_base", system), m, base), f"{m}, default")
-        lines += [f"### {system}", "", *rows, ""]
+        lines += [f"### {system}", "", *table(rows), ""]
     return lines
 
 
