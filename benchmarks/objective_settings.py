@@ -136,15 +136,16 @@ def interval_section(out: Path) -> list[str]:
 
 
 def interval_effects(out: Path) -> list[str]:
-    """What the interval changes besides the errors: the final exploration ratio (eq. 25,
-    mean over seeds), the share of steered targets reached and the model's error where
-    the informative segment starts (box half-widths, median over every iteration of every
-    seed: the study's statistics, ``glx.study.beyond.reach_stats``), and the median
-    planning seconds a run."""
-    rows = ["| method | k | seeds | exploration ratio | targets reached within "
-            f"{REACHED_WITHIN} | segment-start error | plan s / run |",
-            "|---|---|---|---|---|---|---|"]
+    """What the interval changes besides the errors: the final exploration ratio (eq. 25;
+    mean over seeds, and the one-sided paired p that it is lower than open loop's), the
+    share of steered targets reached and the model's error where the informative segment
+    starts (box half-widths, median over every iteration of every seed: the study's
+    statistics, ``glx.study.beyond.reach_stats``), and the median planning seconds a run."""
+    rows = ["| method | k | seeds | exploration ratio | p (lower than open loop) | targets "
+            f"reached within {REACHED_WITHIN} | segment-start error | plan s / run |",
+            "|---|---|---|---|---|---|---|---|"]
     for m in ("sepa", "iglob", "reach"):
+        open_loop = None
         for label, runs in (("open loop", runs_dir(RESULTS, "cartpole")),
                             ("20", runs_dir(out / "k20", "cartpole")),
                             ("10", runs_dir(RESULTS, "cartpole", "closed")),
@@ -153,11 +154,14 @@ def interval_effects(out: Path) -> list[str]:
             if not done:
                 continue
             plans = [x.plan for r in done.values() for x in r if x.plan]
-            explore = statistics.fmean(r[-1].exploration_ratio for r in done.values())
+            ratios_ = {seed: r[-1].exploration_ratio for seed, r in done.items()}
+            explore = statistics.fmean(ratios_.values())
+            lower = "–" if open_loop is None else f"{paired(ratios_, open_loop).p:.2g}"
+            open_loop = ratios_ if open_loop is None else open_loop
             reached = [p["target_reached"] for p in plans if "target_reached" in p]
             start = [p["segment_start_error"] for p in plans if "segment_start_error" in p]
             plan = statistics.median(sum(x.time["plan"] for x in r) for r in done.values())
-            rows.append(f"| {m} | {label} | {len(done)} | {explore:.4f} | "
+            rows.append(f"| {m} | {label} | {len(done)} | {explore:.4f} | {lower} | "
                         f"{f'{statistics.fmean(reached):.0%}' if reached else '–'} | "
                         f"{statistics.median(start):.2f} | {plan:.0f} |")
     return ["What the interval changes besides the errors (reach's segment is its scored "
