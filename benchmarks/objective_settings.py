@@ -1,6 +1,7 @@
 """Closed-loop intervals, ``mi`` with delta targets, and the objectives' settings, measured.
 
     python benchmarks/objective_settings.py --runs DIR [--jobs 2] [--only NAME ...]
+                                            [--systems SYSTEM ...]
     python benchmarks/objective_settings.py --runs DIR --report-only
 
 Three experiments, each through ``python -m glx.study run`` (resumable) into ``DIR``, and
@@ -63,11 +64,14 @@ RUNS = {
     "settings_prefix": (("cartpole", "reacher3"), "500-509", ("reach",), None,
                         ("method.objective=logdet_given_prefix",)),
 }
+#: every system some experiment runs
+SYSTEMS = tuple(dict.fromkeys(s for systems, *_ in RUNS.values() for s in systems))
 
 
-def run(out: Path, jobs: int, only: list[str]) -> None:
+def run(out: Path, jobs: int, only: list[str], only_systems: list[str]) -> None:
     for name, (systems, seeds, methods, setting, overrides) in RUNS.items():
-        if only and name not in only:
+        systems = tuple(s for s in systems if not only_systems or s in only_systems)
+        if (only and name not in only) or not systems:
             continue
         cmd = [sys.executable, "-m", "glx.study", "run", *systems, "--seeds", seeds,
                "--methods", *methods, "--results", str(out / name), "--only-runs",
@@ -214,6 +218,8 @@ def main() -> None:
     parser.add_argument("--report-only", action="store_true")
     parser.add_argument("--only", nargs="+", default=[], metavar="NAME",
                         help=f"run only these experiments: {', '.join(RUNS)}")
+    parser.add_argument("--systems", nargs="+", default=[], metavar="SYSTEM",
+                        help=f"run only these of each experiment's systems: {', '.join(SYSTEMS)}")
     parser.add_argument("--intro", type=Path, help="findings (markdown) put above the tables")
     parser.add_argument("--results", type=Path,
                         default=ROOT / "benchmarks/results/objective_settings.md")
@@ -221,8 +227,12 @@ def main() -> None:
     unknown = [n for n in args.only if n not in RUNS]
     if unknown:
         parser.error(f"--only {' '.join(unknown)}: no such experiment; one of {', '.join(RUNS)}")
+    unknown = [s for s in args.systems if s not in SYSTEMS]
+    if unknown:
+        parser.error(f"--systems {' '.join(unknown)}: no experiment runs it; one of "
+                     f"{', '.join(SYSTEMS)}")
     if not args.report_only:
-        run(args.runs, args.jobs, args.only)
+        run(args.runs, args.jobs, args.only, args.systems)
     intro = args.intro.read_text().rstrip().splitlines() if args.intro else []
     lines = ["# Closed-loop intervals, mi with delta targets, the objectives' settings", "",
              f"`python benchmarks/objective_settings.py --runs {args.runs}` (two runs at a time "
