@@ -121,4 +121,5 @@ class Loop(NamedTuple):
                     "iteration": i, "data": data.state_dict(), "model": model.saved_state(),
                     "method_generator": self.method_gen.get_state()})
             times, extra = {}, {}
-        self.logger.finish()
+        with uninterrupted():  # its TensorBoard write, like every other
+            self.logger.finish()

@@ -3,11 +3,12 @@
 The signal may arrive during a write; glx writes every file atomically (``glx.io``),
 so an interrupted write leaves the previous version, never half a file. An
 iteration's bookkeeping (its record in ``metrics.jsonl`` and TensorBoard, the model,
-the checkpoint) runs ``uninterrupted``: a signal there stops the run once it is
-done. TensorBoard's writer hands events to a thread through a queue, and a ``Stop``
-raised inside its ``put`` can leave the queue's count of unfinished items wrong; the
-writer's thread then fails, and closing the writer raises that failure in place of
-the ``Stop`` (the run would end "failed", status 1, instead of "interrupted").
+the checkpoint), like the run's last TensorBoard write, runs ``uninterrupted``: a
+signal there stops the run once it is done. TensorBoard's writer hands events to a
+thread through a queue, and a ``Stop`` raised inside its ``put`` can leave the
+queue's count of unfinished items wrong; the writer's thread then fails, and closing
+the writer raises that failure in place of the ``Stop`` (the run would end "failed",
+status 1, instead of "interrupted").
 """
 
 from __future__ import annotations
