@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 from scipy.stats import multivariate_normal
-from tolerances import ulps
+from tolerances import reordered_sum, ulps
 
 from glx.evaluation import Evaluator, exploration_ratio, mape, rmse
 from glx.models.base import DynamicsModel, gaussian_entropy
@@ -156,6 +156,25 @@ def test_calibration_bins_by_distance_by_hand():
     assert out["n"] == [1, 2, 1]
     assert out["rms_z"] == pytest.approx([1.0, math.sqrt((9 + 0 + 0 + 16) / 4), 2.0])
     assert calibration(z, dist, (0.0, 5.0))["rms_z"][1] is None  # an empty bin
+
+
+def test_pooled_calibration_is_the_calibration_of_all_the_points():
+    from glx.evaluation.metrics import calibration, pool_calibration
+    gen = torch.Generator().manual_seed(3)
+    edges = (0.0, 0.5, 1.0, 2.0)
+    parts = [(torch.randn(n, 2, generator=gen, dtype=D) * scale,
+              torch.rand(n, generator=gen, dtype=D) * top)
+             for n, scale, top in ((40, 1.0, 1.5), (25, 3.0, 3.0), (10, 0.5, 0.4))]
+    whole = calibration(torch.cat([z for z, _ in parts]), torch.cat([d for _, d in parts]),
+                        edges)
+    pooled = pool_calibration([calibration(z, d, edges) for z, d in parts])
+    assert pooled["n"] == whole["n"] and pooled["edges"] == whole["edges"]
+    # the same squares (all positive: a relative bound) summed in another grouping, then
+    # a division and a sqrt
+    for a, b in zip(pooled["rms_z"], whole["rms_z"], strict=True):
+        assert a == pytest.approx(b, rel=reordered_sum(150, 1.0) + ulps(1, 4))
+    with pytest.raises(ValueError, match="bins differ"):
+        pool_calibration([calibration(*parts[0], edges), calibration(*parts[1], (0.0, 1.0))])
 
 
 def test_records_hold_the_nlpd_and_the_calibration(small_cfg, tmp_path):

@@ -262,3 +262,25 @@ def test_the_closed_loop_table_reads_the_records_by_hand():
     # 0.8 / 0.3; re-plans (4 + 2) / 2 = 3; plan s per run: 2 iterations x 1 s / x 3 s
     assert "| sepa | 50 % / 50 % | 0.80 / 0.30 | 3.0 | 2.0 / 6.0 |" in lines
     assert any(line.startswith("| sepa | one-step | 3 | +0.5 |") for line in lines)
+
+
+def test_the_calibration_table_pools_the_final_records_by_hand():
+    from types import SimpleNamespace as NS
+
+    from glx.study.beyond import calibration
+
+    def run(n, rms, nlpd):
+        old = NS(calibration={"edges": [0.0, 1.0], "n": [9, 9], "rms_z": [9.0, 9.0]},
+                 onestep_nlpd={"a": 9.0})
+        return NS(records=[old, NS(calibration={"edges": [0.0, 1.0], "n": n, "rms_z": rms},
+                                   onestep_nlpd=nlpd)])
+
+    groups = {"sepa": NS(runs=[run([3, 1], [1.0, 2.0], {"a": -1.0, "b": -3.0}),
+                               run([1, 0], [3.0, None], {"a": 0.0, "b": 0.0})]),
+              "info": NS(runs=[NS(records=[NS(calibration=None, onestep_nlpd=None)])])}
+    lines = calibration(groups, ["sepa", "info"])
+    # the final records only: bin 0 sqrt((3 * 1 + 1 * 9) / 4) = sqrt(3) over 4 of 5 points,
+    # bin 1 2.0 over 1 of 5; NLPD mean over dimensions (-2, 0), then over seeds: -1
+    assert "| sepa | 2 | 1.73 (80%) | 2.00 (20%) | -1 |" in lines
+    assert not any(line.startswith("| info") for line in lines)  # no record: not shown
+    assert calibration({"info": groups["info"]}, ["info"]) == []

@@ -9,9 +9,11 @@ paired tests as in ``glx.study.stats``.
 from __future__ import annotations
 
 import statistics
+from itertools import pairwise
 from pathlib import Path
 from typing import NamedTuple
 
+from glx.evaluation.metrics import pool_calibration
 from glx.methods.catalog import field_methods
 from glx.outputs import REACHED_WITHIN
 from glx.report import Group
@@ -207,6 +209,37 @@ def closed_loop(groups: dict[str, Group], closed: dict[str, Group],
             *steer, ""]
 
 
+def calibration(groups: dict[str, Group], methods: list[str]) -> list[str]:
+    """Where each method's final model is over-confident: the RMS of its one-step
+    standardised errors by distance from its training inputs (the records'
+    ``calibration``, pooled over seeds by ``glx.evaluation.metrics.pool_calibration``;
+    the share of the evaluation's points in each bin beside it) and its final one-step
+    NLPD (mean over dimensions and seeds). ``[]`` where no run has the record (runs
+    older than it)."""
+    finals = {m: [run.records[-1] for run in groups[m].runs
+                  if run.records[-1].calibration is not None] for m in methods}
+    finals = {m: recs for m, recs in finals.items() if recs}
+    if not finals:
+        return []
+    edges = next(iter(finals.values()))[0].calibration["edges"]
+    bins = [f"{lo:g}–{hi:g}" for lo, hi in pairwise(edges)] + [f"≥ {edges[-1]:g}"]
+    rows = [f"| method | seeds | {' | '.join(bins)} | one-step NLPD |",
+            "|---|---|" + "---|" * (len(bins) + 1)]
+    for m, recs in finals.items():
+        pooled = pool_calibration([r.calibration for r in recs])
+        total = sum(pooled["n"])
+        cells = [f"{z:.2f} ({k / total:.0%})" if k / total >= 0.005 else
+                 f"{z:.2f} (<1%)" if z is not None else "–"
+                 for z, k in zip(pooled["rms_z"], pooled["n"], strict=True)]
+        nlpd = statistics.fmean(statistics.fmean(r.onestep_nlpd.values()) for r in recs)
+        rows.append(f"| {m} | {len(recs)} | {' | '.join(cells)} | {nlpd:.3g} |")
+    return ["Calibration of the final models: the RMS of the one-step standardised errors "
+            "(true − mean) / sd by distance from the training inputs (inputs scaled to "
+            "half-widths of the box and the action bounds; in brackets the share of the "
+            "evaluation's points at that distance), pooled over seeds. 1 is calibrated, "
+            "above 1 over-confident:", "", *rows, ""]
+
+
 class SystemPart(NamedTuple):
     """One system's part: comparison.md and docs lines, the paired tests of glx's methods
     (``{(method, other, measure): (better by, p)}``) and the per-seed tables."""
@@ -239,12 +272,13 @@ def system_part(results: Path, system: str) -> SystemPart:
     test_rows, res = tests(t, mine, [m for m in ("random", *PAPER) if m in groups])
     md = [f"## {SYSTEMS.get(system, system)} ({system})", "", *rows, "",
           "Each new method, field baseline and closed-loop variant against random and the "
-          "paper's methods:", "", *test_rows, "", *closed_md]
+          "paper's methods:", "", *test_rows, "", *closed_md, *calibration(groups, order)]
     doc = [f"**{SYSTEMS.get(system, system)}**, one-step error ÷ random best first: "
            f"{_best(t['one-step'], list(t['one-step']))}; long-term: "
            f"{_best(t['long-term'], list(t['long-term']))}.", "", *rows, ""]
     if closed:
         doc += closed_md
+    doc += calibration(groups, order)
     ab_md, ab_doc = ablations(results, system, groups, base, t)
     md, doc = md + ab_md, doc + ab_doc
     for name, label in (("trajectories.png", "where each method went"),
