@@ -208,6 +208,10 @@ def settings_section(out: Path) -> list[str]:
             versus(rows, f"{m}, {label}", ratios(runs_dir(out / name, system), m, base),
                    ratios(runs_dir(out / "settings_base", system), m, base), f"{m}, default")
         lines += [f"### {system}", "", *table(rows), ""]
+    if len(lines) == 4:
+        names = " ".join(dict.fromkeys(["settings_base", *(name for name, *_ in pairs)]))
+        lines += ["Not run yet: `python benchmarks/objective_settings.py --runs DIR --only "
+                  f"{names}`.", ""]
     return lines
 
 
