@@ -159,7 +159,8 @@ def test_calibration_bins_by_distance_by_hand():
 
 
 def test_pooled_calibration_is_the_calibration_of_all_the_points():
-    from glx.evaluation.metrics import calibration, pool_calibration
+    from glx.evaluation.metrics import calibration
+    from glx.study.stats import pool_calibration
     gen = torch.Generator().manual_seed(3)
     edges = (0.0, 0.5, 1.0, 2.0)
     parts = [(torch.randn(n, 2, generator=gen, dtype=D) * scale,

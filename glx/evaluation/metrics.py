@@ -96,23 +96,3 @@ def calibration(z: Tensor, distance: Tensor, edges: Sequence[float]) -> dict[str
         n.append(int(len(zb)))
         rms.append(float(zb.pow(2).mean().sqrt()) if len(zb) else None)
     return {"edges": [float(e) for e in lower], "n": n, "rms_z": rms}
-
-
-def pool_calibration(parts: Sequence[dict[str, list]]) -> dict[str, list]:
-    """Several ``calibration`` records with the same edges as one: each bin's RMS of z
-    over all their points (each part's mean square weighed by its points), as if
-    ``calibration`` had been given all their errors and distances at once.
-
-    Raises:
-        ValueError: the parts' bins differ, or there are none.
-    """
-    if not parts:
-        raise ValueError("pool_calibration: no calibration records to pool")
-    edges = parts[0]["edges"]
-    if any(part["edges"] != edges for part in parts):
-        raise ValueError(f"pool_calibration: the records' bins differ (first {edges})")
-    n = [sum(part["n"][b] for part in parts) for b in range(len(edges))]
-    squares = [sum(part["n"][b] * part["rms_z"][b] ** 2 for part in parts if part["n"][b])
-               for b in range(len(edges))]
-    return {"edges": list(edges), "n": n,
-            "rms_z": [math.sqrt(sq / k) if k else None for sq, k in zip(squares, n, strict=True)]}

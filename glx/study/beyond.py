@@ -13,7 +13,6 @@ from itertools import pairwise
 from pathlib import Path
 from typing import NamedTuple
 
-from glx.evaluation.metrics import pool_calibration
 from glx.methods.catalog import field_methods
 from glx.outputs import REACHED_WITHIN
 from glx.report import Group
@@ -29,7 +28,15 @@ from glx.study.runs import (
     groups_by_method,
     runs_dir,
 )
-from glx.study.stats import ALPHA, ERROR_COLUMNS, FAMILIES, cell, paired, random_baseline
+from glx.study.stats import (
+    ALPHA,
+    ERROR_COLUMNS,
+    FAMILIES,
+    cell,
+    paired,
+    pool_calibration,
+    random_baseline,
+)
 
 #: the field's baselines (greedy, RHC, OPAX, IMSPE), beside glx's new methods
 FIELD = tuple(field_methods())
@@ -212,7 +219,7 @@ def closed_loop(groups: dict[str, Group], closed: dict[str, Group],
 def calibration(groups: dict[str, Group], methods: list[str]) -> list[str]:
     """Where each method's final model is over-confident: the RMS of its one-step
     standardised errors by distance from its training inputs (the records'
-    ``calibration``, pooled over seeds by ``glx.evaluation.metrics.pool_calibration``;
+    ``calibration``, pooled over seeds by ``glx.study.stats.pool_calibration``;
     the share of the evaluation's points in each bin beside it) and its final one-step
     NLPD (mean over dimensions and seeds). ``[]`` where no run has the record (runs
     older than it)."""
