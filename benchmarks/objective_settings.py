@@ -4,7 +4,7 @@
                                             [--systems SYSTEM ...]
     python benchmarks/objective_settings.py --runs DIR --report-only
 
-Three experiments, each through ``python -m glx.study run`` (resumable) into ``DIR``, and
+Four experiments, each through ``python -m glx.study run`` (resumable) into ``DIR``, and
 ``benchmarks/results/objective_settings.md``:
 
 1. **The re-plan interval** ``execution.replan_every=k`` on the cart-pole (seeds 0-19,
@@ -20,6 +20,9 @@ Three experiments, each through ``python -m glx.study run`` (resumable) into ``D
    mi's reference set per run seed; imspe's fixed (4242) and redrawn each iteration
    against its default per-seed set; reach's segment conditioned on its first M steps
    (``objective=logdet_given_prefix``).
+4. **OPAX without its hallucinated controls** on the cart-pole (seeds 0-19,
+   ``method.beta=0``), against the study's OPAX and Info: is the hallucination what puts
+   OPAX behind Info?
 
 Every number is the study's error ÷ random (``glx.study.stats``: final RMSE per dimension
 over the default model's random runs, averaged), and every comparison a one-sided paired
@@ -63,6 +66,7 @@ RUNS = {
                         ("method.redraw=true",)),
     "settings_prefix": (("cartpole", "reacher3"), "500-509", ("reach",), None,
                         ("method.objective=logdet_given_prefix",)),
+    "opax_beta0": (("cartpole",), "0-19", ("opax",), None, ("method.beta=0",)),
 }
 #: every system some experiment runs
 SYSTEMS = tuple(dict.fromkeys(s for systems, *_ in RUNS.values() for s in systems))
@@ -215,6 +219,24 @@ def settings_section(out: Path) -> list[str]:
     return lines
 
 
+def opax_section(out: Path) -> list[str]:
+    """OPAX without its hallucination (``beta = 0``: the mean rollout, where its
+    ``sum log(1 + sigma^2 / sigma_n^2)`` is twice Info's entropy sum less a constant) against
+    the study's OPAX (``beta = 2``) and Info."""
+    base = baseline(runs_dir(RESULTS, "cartpole"))
+    mine = ratios(runs_dir(out / "opax_beta0", "cartpole"), "opax", base) if base else {}
+    if not base or not any(mine.values()):
+        return []
+    rows: list[tuple] = []
+    study = runs_dir(RESULTS, "cartpole")
+    versus(rows, "opax, beta=0", mine, ratios(study, "opax", base), "opax (study, beta=2)")
+    versus(rows, "opax, beta=0", mine, ratios(study, "info", base), "info (study)")
+    return ["## 4. OPAX without its hallucinated controls on the cart-pole", "",
+            "Seeds 0-19: `method.beta=0` makes OPAX plan Info's problem (its information "
+            "along the mean rollout is Info's entropy sum up to a constant), with the "
+            "hallucinated controls left as idle variables.", "", *table(rows), ""]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=Path, required=True)
@@ -241,7 +263,8 @@ def main() -> None:
     lines = ["# Closed-loop intervals, mi with delta targets, the objectives' settings", "",
              f"`python benchmarks/objective_settings.py --runs {args.runs}` (two runs at a time "
              "on this 2-core machine).", "", *intro, "", *interval_section(args.runs),
-             *mi_delta_section(args.runs), *settings_section(args.runs)]
+             *mi_delta_section(args.runs), *settings_section(args.runs),
+             *opax_section(args.runs)]
     args.results.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
