@@ -233,8 +233,8 @@ def opax_section(out: Path) -> list[str]:
     versus(rows, "opax, beta=0", mine, ratios(study, "info", base), "info (study)")
     return ["## 4. OPAX without its hallucinated controls on the cart-pole", "",
             "Seeds 0-19: `method.beta=0` makes OPAX plan Info's problem (its information "
-            "along the mean rollout is Info's entropy sum up to a constant), with the "
-            "hallucinated controls left as idle variables.", "", *table(rows), ""]
+            "along the mean rollout is twice Info's entropy sum less a constant), with "
+            "the hallucinated controls left as idle variables.", "", *table(rows), ""]
 
 
 def main() -> None:
