@@ -235,7 +235,7 @@ def calibration(groups: dict[str, Group], methods: list[str]) -> list[str]:
     for m, recs in finals.items():
         pooled = pool_calibration([r.calibration for r in recs])
         total = sum(pooled["n"])
-        cells = [f"{z:.2f} ({k / total:.0%})" if k / total >= 0.005 else
+        cells = [f"{z:.2f} ({k / total:.0%})" if k / total >= 0.01 else
                  f"{z:.2f} (<1%)" if z is not None else "–"
                  for z, k in zip(pooled["rms_z"], pooled["n"], strict=True)]
         nlpd = statistics.fmean(statistics.fmean(r.onestep_nlpd.values()) for r in recs)
