@@ -127,10 +127,7 @@ def table(rows: list[tuple]) -> list[str]:
     return lines
 
 
-def interval_section(out: Path) -> list[str]:
-    base = baseline(runs_dir(RESULTS, "cartpole"))
-    if base is None:
-        return []
+def interval_section(out: Path, base: dict[str, dict[str, float]]) -> list[str]:
     rows: list[tuple] = []
     for m in ("sepa", "iglob", "reach"):
         open_loop = ratios(runs_dir(RESULTS, "cartpole"), m, base)
@@ -176,10 +173,7 @@ def interval_effects(out: Path) -> list[str]:
             "one; it steers to no target):", "", *rows, ""]
 
 
-def mi_delta_section(out: Path) -> list[str]:
-    base = baseline(runs_dir(RESULTS, "cartpole"))
-    if base is None:
-        return []
+def mi_delta_section(out: Path, base: dict[str, dict[str, float]]) -> list[str]:
     delta = runs_dir(RESULTS, "cartpole", "delta")
     rows: list[tuple] = []
     study_mi = ratios(delta, "mi", base)
@@ -197,7 +191,8 @@ def mi_delta_section(out: Path) -> list[str]:
 
 
 def settings_section(out: Path) -> list[str]:
-    lines = ["## 3. The objectives' settings", "", "Seeds 500-509, against the defaults.", ""]
+    header = ["## 3. The objectives' settings", "", "Seeds 500-509, against the defaults.", ""]
+    lines = list(header)
     pairs = [("settings_floor", m, "noise_floor=0.01") for m in ("info", "mi", "reach")]
     pairs += [("settings_seeded", "mi", "reference per seed"),
               ("settings_fixed", "imspe", "reference fixed (4242)"),
@@ -212,20 +207,19 @@ def settings_section(out: Path) -> list[str]:
             versus(rows, f"{m}, {label}", ratios(runs_dir(out / name, system), m, base),
                    ratios(runs_dir(out / "settings_base", system), m, base), f"{m}, default")
         lines += [f"### {system}", "", *table(rows), ""]
-    if len(lines) == 4:
+    if lines == header:  # no system has its default runs
         names = " ".join(dict.fromkeys(["settings_base", *(name for name, *_ in pairs)]))
         lines += ["Not run yet: `python benchmarks/objective_settings.py --runs DIR --only "
                   f"{names}`.", ""]
     return lines
 
 
-def opax_section(out: Path) -> list[str]:
+def opax_section(out: Path, base: dict[str, dict[str, float]]) -> list[str]:
     """OPAX without its hallucination (``beta = 0``: the mean rollout, where its
     ``sum log(1 + sigma^2 / sigma_n^2)`` is twice Info's entropy sum less a constant) against
     the study's OPAX (``beta = 2``) and Info."""
-    base = baseline(runs_dir(RESULTS, "cartpole"))
-    mine = ratios(runs_dir(out / "opax_beta0", "cartpole"), "opax", base) if base else {}
-    if not base or not any(mine.values()):
+    mine = ratios(runs_dir(out / "opax_beta0", "cartpole"), "opax", base)
+    if not any(mine.values()):
         return []
     rows: list[tuple] = []
     study = runs_dir(RESULTS, "cartpole")
@@ -260,11 +254,14 @@ def main() -> None:
     if not args.report_only:
         run(args.runs, args.jobs, args.only, args.systems)
     intro = args.intro.read_text().rstrip().splitlines() if args.intro else []
+    # the study's cart-pole random runs: the scale of every cart-pole table but the settings'
+    base = baseline(runs_dir(RESULTS, "cartpole"))
+    first = [*interval_section(args.runs, base), *mi_delta_section(args.runs, base)] if base else []
+    opax = opax_section(args.runs, base) if base else []
     lines = ["# Closed-loop intervals, mi with delta targets, the objectives' settings", "",
              f"`python benchmarks/objective_settings.py --runs {args.runs}` (two runs at a time "
-             "on this 2-core machine).", "", *intro, "", *interval_section(args.runs),
-             *mi_delta_section(args.runs), *settings_section(args.runs),
-             *opax_section(args.runs)]
+             "on this 2-core machine).", "", *intro, "", *first, *settings_section(args.runs),
+             *opax]
     args.results.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
