@@ -15,6 +15,10 @@ seeds of how much the claimed better side is better, positive where the claim ho
 every measure: the other's error ÷ random minus its own, or its own exploration ratio
 minus the other's. Many tests at one level find some by chance: ``holm`` adjusts a family
 of p-values (Holm 1979), as the before/after comparisons do.
+
+**Pooled calibration** (``pool_calibration``): the runs' calibration records (the RMS of
+the one-step standardised errors per distance bin) merged over seeds, as one record of
+all their points.
 """
 
 from __future__ import annotations
