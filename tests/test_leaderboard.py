@@ -208,6 +208,24 @@ def test_the_ranked_block_is_the_largest_fully_scored_one():
     split = {"a": {"random": 1.0, "sepa": 0.5}, "b": {"random": 1.0, "greedy": 0.5},
              "c": {"random": 1.0, "sepa": 0.4}}
     assert lb.ranked_block(split, entries) == (["a", "c"], ["random", "sepa"])
+    # three majorities that share no task: the plain largest block (2 x 2 three ways;
+    # the suite's order picks a and b)
+    apart = {"a": {"random": 1.0, "sepa": 0.5, "greedy": 0.5},
+             "b": {"random": 1.0, "sepa": 0.5, "opax": 0.5},
+             "c": {"random": 1.0, "greedy": 0.5, "opax": 0.5}}
+    assert lb.ranked_block(apart, [*entries, "opax"]) == (["a", "b"], ["random", "sepa"])
+
+
+def test_an_entry_done_on_most_tasks_keeps_its_place_over_a_task():
+    # opax, slow, has finished two tasks of three: the largest block would be 3 tasks x
+    # {random, sepa, greedy} (9 cells); opax is on a majority, so the block is 2 x 4 (8)
+    means = {t: {"random": 1.0, "sepa": 0.5, "greedy": 0.7, "opax": 0.6} for t in "ab"}
+    means["c"] = {"random": 1.0, "sepa": 0.5, "greedy": 0.7, "opax": None}
+    entries = ["random", "sepa", "greedy", "opax"]
+    assert lb.ranked_block(means, entries) == (["a", "b"], entries)
+    # finished on one task of three (just added), it waits and the three tasks are ranked
+    means["b"]["opax"] = None
+    assert lb.ranked_block(means, entries) == (["a", "b", "c"], entries[:3])
 
 
 def test_an_entry_missing_on_a_task_is_not_ranked(tmp_path, board):

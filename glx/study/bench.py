@@ -195,10 +195,11 @@ def board_lines(board: Board, figures: Path | None, link: str = "") -> list[str]
     lines = [f"Suite `{board.suite.name}`: {len(board.tasks)} of {len(board.suite.tasks)} "
              f"tasks with runs; {len(board.rank['score'])} of {len(entries)} entries ranked "
              f"on {len(ranked)} tasks, the largest block of tasks × entries with all of "
-             "their seeds' runs" + (f" (not ranked yet: {', '.join(unranked)})" if unranked else "")
+             "their seeds' runs that keeps every entry finished on most tasks"
+             + (f" (not ranked yet: {', '.join(unranked)})" if unranked else "")
              + (f"; {', '.join(rest)} in their tables below only" if rest else "") + ".",
              "", "### Mean ranks", "", *rank_table(board), "",
-             f"The reachable mean ranks are over their own largest block: "
+             f"The reachable mean ranks are over their own block: "
              f"{len(board.rank['reachable'])} entries on "
              f"{', '.join(board.ranked['reachable']) or 'no task'}.", ""]
     if figures is not None:

@@ -159,7 +159,13 @@ def ranked_block(means: Mapping[str, Mapping[str, float | None]], entries: Seque
     """The tasks and entries to rank: the largest block of tasks x entries in which every
     entry has a score on every task (most cells; on a tie, more tasks, then the suite's
     order), so that a task still running neither empties the board nor keeps a finished
-    one out.
+    one out -- among the blocks that hold every entry scored on a majority of the tasks.
+
+    That condition keeps an entry that has finished most tasks (a field baseline slow on
+    one of them) on the board at the cost of a task's place in the mean ranks, rather than
+    a task at the cost of the entry; an entry that has finished only a few tasks (one just
+    added) waits. Where no block holds them all (majorities of three or more entries need
+    not share a task), the largest block of all.
 
     ``means``: task -> entry -> mean score or None. A best block's entries are those
     common to its tasks, so it is found among the intersections of the tasks' entry sets
@@ -173,6 +179,9 @@ def ranked_block(means: Mapping[str, Mapping[str, float | None]], entries: Seque
         if more <= sets:
             break
         sets |= more
+    required = frozenset(e for e in entries
+                         if 2 * sum(e in s for s in scored.values()) > len(scored))
+    sets = {c for c in sets if required <= c} or sets
     order = {t: i for i, t in enumerate(means)}
     best: tuple = (0, 0, (), [], [])
     for common in sets:
@@ -187,7 +196,8 @@ def leaderboard(suite: Suite, results: Path) -> Board:
     """Read every task's runs and rank the entries (the module docstring).
 
     Per score, the ranks are those of ``ranked_block``: the largest block of tasks x
-    entries scored on every one of the task's seeds, each task's ranks among the block's
+    entries scored on every one of the task's seeds (among those holding every entry
+    scored so on a majority of the tasks), each task's ranks among the block's
     entries alone, so that every mean rank is over the same tasks, competitors and seeds
     (an entry still running is not placed on a mean of its first few seeds); the other
     entries and tasks appear in their tasks' tables without a place.
