@@ -16,6 +16,7 @@ from glx.methods.catalog import field_methods, paper_methods
 from glx.study import leaderboard as lb
 from glx.study import sweep
 from glx.study.__main__ import main as study_main
+from glx.study.bench import still_to_run
 from glx.study.runs import SETTINGS
 from glx.study.stats import holm
 from glx.study.suite import Entry, load_suite
@@ -236,6 +237,7 @@ def test_an_entry_missing_on_a_task_is_not_ranked(tmp_path, board):
         shutil.rmtree(d)
     cut = lb.leaderboard(load_suite(SUITE, check=False), tmp_path / "runs")
     assert "greedy" not in cut.rank["score"] and "greedy" in cut.results["double_integrator"]
+    assert still_to_run(cut, "pendulum").startswith("Still to run: greedy (0 of 3) (")
     # the others' places on the double integrator are among themselves: 1..3
     assert sorted(cut.task_ranks["score"]["double_integrator"].values()) == [1, 2, 3]
     full = board.task_ranks["score"]["double_integrator"]
@@ -252,6 +254,10 @@ def test_an_entry_short_of_its_tasks_seeds_is_not_ranked(tmp_path, board):
     assert cut.results["pendulum"]["greedy"].seeds == [0, 1]  # in its table, two seeds
     assert "greedy" not in cut.rank["score"]
     assert cut.ranked["score"] == board.ranked["score"]
+    assert still_to_run(cut, "pendulum") == (
+        "Still to run: greedy (2 of 3) (`python -m glx.study bench --suite suite --tasks "
+        "pendulum` continues them).")
+    assert still_to_run(cut, "double_integrator") == still_to_run(board, "pendulum") == ""
 
 
 def test_against_field_counts_tasks_by_hand_and_leaves_the_fields_variants_out():

@@ -57,6 +57,20 @@ def task_table(board: Board, task: str) -> list[str]:
     return rows
 
 
+def still_to_run(board: Board, task: str) -> str:
+    """The sentence naming a task's entries short of its seeds, with the seeds they have
+    and the command that continues them; '' where every entry has them all."""
+    seeds = len(next(t for t in board.suite.tasks if t.name == task).seeds)
+    have = {e.name: len(board.results[task][e.name].seeds) if e.name in board.results[task]
+            else 0 for e in board.suite.entries}
+    short = [f"{e} ({n} of {seeds})" for e, n in have.items() if n < seeds]
+    if not short:
+        return ""
+    suite = "" if board.suite.name == "default" else f" --suite {board.suite.name}"
+    return (f"Still to run: {', '.join(short)} (`python -m glx.study bench{suite} --tasks "
+            f"{task}` continues them).")
+
+
 def rank_table(board: Board) -> list[str]:
     """Every entry's rank per ranked task and its mean rank, best first; reachable beside."""
     tasks = board.ranked["score"]
@@ -220,6 +234,8 @@ def board_lines(board: Board, figures: Path | None, link: str = "") -> list[str]
                   f"after Holm over the pairs): by the score {box[0]} of {box[2]} ({box[1]}), "
                   f"by the reachable score {visited[0]} of {visited[2]} ({visited[1]})."
                   + holm_floor(seeds[task], max(box[2], visited[2])), ""]
+        if todo := still_to_run(board, task):
+            lines += [todo, ""]
         if figures is not None:
             lines += [f"![curves, {task}]({link}{figures.name}/{task}.png)", ""]
     return lines
