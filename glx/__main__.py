@@ -25,10 +25,12 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig
 
+from glx.config import PRIMARY
+
 os.environ.setdefault("MUJOCO_GL", "disable")
 
 
-@hydra.main(version_base="1.3", config_path="pkg://glx.conf", config_name="config")
+@hydra.main(version_base="1.3", config_path="pkg://glx.conf", config_name=PRIMARY)
 def main(cfg: DictConfig) -> float | None:
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode

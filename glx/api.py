@@ -23,6 +23,8 @@ from typing import TYPE_CHECKING
 
 from omegaconf import DictConfig, OmegaConf, open_dict
 
+from glx.config import PRIMARY
+
 if TYPE_CHECKING:
     from glx.models.base import DynamicsModel
     from glx.outputs import Record, RunDescription
@@ -44,9 +46,9 @@ def compose(overrides: Sequence[str] = ()) -> DictConfig:
     from hydra.core.global_hydra import GlobalHydra
 
     if GlobalHydra.instance().is_initialized():  # e.g. inside a Hydra app or a test
-        return hydra_compose(config_name="config", overrides=list(overrides))
+        return hydra_compose(config_name=PRIMARY, overrides=list(overrides))
     with initialize_config_module(config_module="glx.conf", version_base="1.3"):
-        return hydra_compose(config_name="config", overrides=list(overrides))
+        return hydra_compose(config_name=PRIMARY, overrides=list(overrides))
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ import difflib
 import re
 from pathlib import Path
 
+from glx.config import PRIMARY
 from glx.outputs import HYDRA_OVERRIDES
 
 #: flags after which Hydra prints or inspects instead of running: nothing to check
@@ -91,7 +92,7 @@ def check_overrides(argv: list[str]) -> None:
     with initialize_config_module(config_module="glx.conf", version_base="1.3"):
         for overrides in trials:
             try:
-                compose(config_name="config", overrides=overrides)
+                compose(config_name=PRIMARY, overrides=overrides)
             except Exception as err:  # Hydra's and OmegaConf's composition errors
                 raise CliError(_one_line(err, overrides, compose)) from None
 
@@ -122,7 +123,7 @@ def _one_line(err: Exception, overrides: list[str], compose) -> str:
     if unknown and "not in" in cause:
         key = unknown.group(1)
         others = [o for o in overrides if o.lstrip("+~").split("=", 1)[0] != key]
-        hint = _did_you_mean(key, compose(config_name="config", overrides=others))
+        hint = _did_you_mean(key, compose(config_name=PRIMARY, overrides=others))
         return f"{key}: no such setting{hint} (+{key}=... adds a new key)"
     detail = (cause or text).splitlines()[0]
     key = re.search(r"full_key: (\S+)", cause)

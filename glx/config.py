@@ -113,6 +113,26 @@ def group_file(group: str, option: str) -> dict[str, Any]:
     return OmegaConf.to_container(OmegaConf.create(text), resolve=False)
 
 
+#: the primary config, ``conf/<PRIMARY>.yaml`` (``@hydra.main``'s ``config_name``)
+PRIMARY = "config"
+
+
+def glx_defaults() -> dict[str, Any]:
+    """glx's defaults as ``python -m glx`` composes them without overrides, flattened and
+    unresolved: the primary config's own settings and each group's default option
+    (``planner.ms_dtol``, ``evaluation.reachable_n``, ...)."""
+    from importlib.resources import files
+
+    text = (files("glx.conf") / f"{PRIMARY}.yaml").read_text()
+    tree = OmegaConf.to_container(OmegaConf.create(text), resolve=False)
+    out = flatten_config({k: v for k, v in tree.items() if k not in ("defaults", "hydra")})
+    for entry in tree["defaults"]:
+        if isinstance(entry, dict) and not any(k.startswith("override") for k in entry):
+            (group, option), = entry.items()
+            out.update(flatten_config(group_file(group, option), f"{group}."))
+    return out
+
+
 def safe_name(text: Any) -> str:
     """``text`` usable as one path component: ``dmc:cartpole/swingup`` ->
     ``dmc-cartpole-swingup`` (run dirs are named by ``system_name``)."""

@@ -165,3 +165,44 @@ def test_a_setting_that_is_the_runs_own_seed_does_not_split_a_group(small_cfg, t
             output_dir=tmp_path / f"imspe_seed{seed}")
     (group,) = load_sweep(tmp_path).groups["cartpole"]
     assert group.label == "imspe" and sorted(r.seed for r in group.runs) == [0, 1]
+
+
+def test_a_setting_glx_gained_later_splits_no_group_at_its_default(small_cfg, tmp_path):
+    # seed 0 stands for a run from before glx had planner.ms_dtol and
+    # evaluation.reachable_n (its config lacks them); seed 1 holds both at glx's default
+    import shutil
+
+    from glx.report.sweep import later_settings
+
+    for seed in (0, 1):
+        run(small_cfg("method=random", "n_iter=1", f"seed={seed}"),
+            output_dir=tmp_path / f"random_seed{seed}")
+    # a method's own setting that another method has not (random has no method.Q) is no
+    # later setting
+    run(small_cfg("method=sepa", "n_iter=1"), output_dir=tmp_path / "sepa_seed0")
+    assert later_settings(load_sweep(tmp_path).groups["cartpole"][1].runs
+                          + load_sweep(tmp_path).groups["cartpole"][0].runs) == {}
+    shutil.rmtree(tmp_path / "sepa_seed0")
+    older = tmp_path / "random_seed0" / "config.yaml"
+    tree = OmegaConf.load(older)
+    del tree.planner["ms_dtol"], tree.evaluation["reachable_n"]
+    OmegaConf.save(tree, older)
+    sweep = load_sweep(tmp_path)
+    (group,) = sweep.groups["cartpole"]
+    assert group.label == "random" and len(group.runs) == 2
+    assert later_settings(group.runs) == {"evaluation.reachable_n": 1000,
+                                          "planner.ms_dtol": 1e-08}
+    # a third run off the default: ms_dtol now tells the runs apart (the older one as
+    # None); reachable_n, at its default wherever it is set, still does not
+    shutil.copytree(tmp_path / "random_seed1", tmp_path / "random_seed2")
+    third = tmp_path / "random_seed2" / "config.yaml"
+    tree = OmegaConf.load(third)
+    tree.seed, tree.planner.ms_dtol = 2, 1e-6
+    OmegaConf.save(tree, third)
+    labels = sorted(g.label for g in load_sweep(tmp_path).groups["cartpole"])
+    assert labels == ["random (planner.ms_dtol=1e-06)", "random (planner.ms_dtol=1e-08)",
+                      "random (planner.ms_dtol=None)"]
+    # with the run at the default gone, the one value set is off the default: it splits
+    shutil.rmtree(tmp_path / "random_seed1")
+    labels = sorted(g.label for g in load_sweep(tmp_path).groups["cartpole"])
+    assert labels == ["random (planner.ms_dtol=1e-06)", "random (planner.ms_dtol=None)"]

@@ -19,7 +19,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
-from glx.config import flatten_config
+from glx.config import flatten_config, glx_defaults, group_file, group_options
 from glx.outputs import CONFIG, HYDRA, Record, RunDescription, RunDir, reached_the_end
 
 # settings that never split a group: the seed is what a group averages over; the
@@ -31,6 +31,7 @@ COPIES = ("horizons.", "method.planner.", "method.rollout_length")
 # settings a system works out itself (``System.resolved_settings``): they follow from
 # the others, so they never name a group (``report.md`` lists them)
 DERIVED = ("system.velocity_limit",)
+_MISSING = object()
 
 
 @dataclass
@@ -181,9 +182,39 @@ def _settings(run: Job) -> dict[str, Any]:
             and not k.startswith(COPIES) and not k.startswith(DERIVED)}
 
 
-def group_runs(runs: list[Job]) -> list[Group]:
-    """Group one system's complete runs by every setting that differs (seed aside)."""
+def later_settings(runs: list[Job]) -> dict[str, Any]:
+    """The settings some runs' configs lack because glx added them after those runs,
+    which every run that has them holds at its default (``glx.config.glx_defaults``; a
+    method's own setting, at its ``conf/method/`` file's, which every run's method must
+    have): glx adds a setting with a default that keeps what it did before, so the older
+    runs lack at most the records it adds, and it tells no group from another. A setting
+    absent from some runs and off its default in others still splits them."""
     every = [_settings(r) for r in runs]
+    defaults, options = glx_defaults(), set(group_options("method"))
+
+    def default(key: str, method: str) -> Any:
+        if not key.startswith("method."):
+            return defaults.get(key, _MISSING)
+        if method not in options:
+            return _MISSING
+        return flatten_config(group_file("method", method), "method.").get(key, _MISSING)
+
+    out = {}
+    for key in sorted({k for s in every for k in s}):
+        values = {json.dumps(s[key], sort_keys=True) for s in every if key in s}
+        if len(values) != 1 or all(key in s for s in every):
+            continue
+        value = next(s[key] for s in every if key in s)
+        if all(default(key, m) == value for m in {r.method for r in runs}):
+            out[key] = value
+    return out
+
+
+def group_runs(runs: list[Job]) -> list[Group]:
+    """Group one system's complete runs by every setting that differs (seed aside; the
+    ``later_settings`` aside)."""
+    later = later_settings(runs)
+    every = [{k: v for k, v in _settings(r).items() if k not in later} for r in runs]
     # a setting that is each run's own seed (``reference_seed: ${seed}``) is the seed
     seeds: dict[str, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
     for r, s in zip(runs, every, strict=True):
