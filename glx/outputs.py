@@ -162,6 +162,9 @@ class RunDescription:
         status: ``running``, ``complete``, ``interrupted``, ``failed`` or
             ``refused`` (a sweep's job whose settings were refused before it started);
             message: what stopped a run that did not complete.
+        launches: what made the run, one entry per launch (a resumed run adds one):
+            ``glx.provenance.this_launch``. Bit for bit, a record is reproduced on the machine and
+            code that made it (docs/design.md).
     """
 
     system_name: str
@@ -178,12 +181,15 @@ class RunDescription:
     box_high: list[float] = field(default_factory=list)
     status: str = "running"
     message: str = ""
+    launches: list[dict[str, Any]] = field(default_factory=list)
 
     @classmethod
-    def of(cls, system: System, method: Any, system_name: str, n_iter: int
-           ) -> RunDescription:
-        """The description of a run of ``method`` on ``system``."""
-        return cls(system_name=str(system_name), feature_names=list(system.feature_names),
+    def of(cls, system: System, method: Any, system_name: str, n_iter: int,
+           launches: list[dict[str, Any]] | None = None) -> RunDescription:
+        """The description of a run of ``method`` on ``system`` (``launches``: the
+        earlier launches' and this one's)."""
+        return cls(launches=list(launches or []),
+                   system_name=str(system_name), feature_names=list(system.feature_names),
                    feature_units=list(system.feature_units) or [""] * system.d_f,
                    feature_labels=list(system.feature_labels), box_names=list(system.box_names),
                    method=method.label, family=method.family, order=int(method.order),

@@ -28,6 +28,7 @@ from glx.outputs import (
     hydra_output_dir,
     load_checkpoint,
 )
+from glx.provenance import this_launch
 from glx.resuming import check_resume, resume_mode
 from glx.runlog import RunLogger, config_hparams
 from glx.signals import Stop, stop_on_signals
@@ -71,7 +72,11 @@ def _run(cfg: DictConfig, output_dir: str | Path | None) -> list[Record]:
     log.info("run dir: %s (%s, %s, seed %d)", out.path, cfg.system_name, method.label,
              int(cfg.seed))
     out.write_config(cfg)
-    description = RunDescription.of(system, method, cfg.system_name, int(cfg.n_iter))
+    before = out.description() if ckpt is not None else None
+    launches = [*(before.launches if before is not None else []),
+                this_launch(0 if ckpt is None else int(ckpt["iteration"]))]
+    description = RunDescription.of(system, method, cfg.system_name, int(cfg.n_iter),
+                                    launches)
     out.write_description(description)
     batched_lbfgsb()  # the optimiser's import, here rather than in the first fit's time
     data, model, method_gen = _start_or_restore(cfg, out, system, model, ckpt)

@@ -7,6 +7,7 @@ import math
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,8 +15,11 @@ import torch
 from conftest import ROLLOUT as L
 from conftest import read_metrics
 
+import glx
 from glx.build import build
 from glx.models import DynamicsModel
+from glx.outputs import RunDir
+from glx.provenance import this_launch
 from glx.run import run
 from glx.runlog import flatten
 
@@ -88,6 +92,20 @@ def test_resume_continues_where_it_stopped(small_cfg, tmp_path, eval_initial):
     assert [r["iteration"] for r in read_metrics(tmp_path / "part" / "metrics.jsonl")] == expected
     for key in ("onestep_rmse", "exploration_ratio"):
         assert getattr(resumed[-1], key) == pytest.approx(getattr(full[-1], key), rel=1e-6)
+    # run.json keeps what made each launch: the first from scratch, the second after 2
+    launches = RunDir(tmp_path / "part").description().launches
+    assert [launch["after_iteration"] for launch in launches] == [0, 2]
+    assert launches[0].keys() == this_launch().keys() and launches[1]["torch"] == torch.__version__
+
+
+def test_a_launch_names_the_commit_it_ran():
+    head = subprocess.run(["git", "-C", str(Path(glx.__file__).parents[1]), "rev-parse",
+                           "--short=12", "HEAD"], capture_output=True, text=True)
+    if head.returncode:
+        pytest.skip("glx runs from no git checkout")
+    commit = this_launch()["commit"]
+    assert commit.rstrip("+") == head.stdout.strip() and len(commit) in (12, 13)
+    assert this_launch(4)["after_iteration"] == 4 and this_launch()["cpu"]
 
 
 def test_seed_reproduces_a_run(small_cfg, tmp_path):
