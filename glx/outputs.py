@@ -163,8 +163,8 @@ class RunDescription:
             ``refused`` (a sweep's job whose settings were refused before it started);
             message: what stopped a run that did not complete.
         launches: what made the run, one entry per launch (a resumed run adds one):
-            ``glx.provenance.this_launch``. Bit for bit, a record is reproduced on the machine and
-            code that made it (docs/design.md).
+            ``glx.provenance.this_launch``. Bit for bit, a record is reproduced on the
+            machine and code that made it (docs/design.md).
     """
 
     system_name: str
