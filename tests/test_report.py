@@ -180,8 +180,9 @@ def test_a_setting_glx_gained_later_splits_no_group_at_its_default(small_cfg, tm
     # a method's own setting that another method has not (random has no method.Q) is no
     # later setting
     run(small_cfg("method=sepa", "n_iter=1"), output_dir=tmp_path / "sepa_seed0")
-    assert later_settings(load_sweep(tmp_path).groups["cartpole"][1].runs
-                          + load_sweep(tmp_path).groups["cartpole"][0].runs) == {}
+    both = load_sweep(tmp_path)
+    assert both.later["cartpole"] == later_settings([r for g in both.groups["cartpole"]
+                                                     for r in g.runs]) == {}
     shutil.rmtree(tmp_path / "sepa_seed0")
     older = tmp_path / "random_seed0" / "config.yaml"
     tree = OmegaConf.load(older)
@@ -190,8 +191,11 @@ def test_a_setting_glx_gained_later_splits_no_group_at_its_default(small_cfg, tm
     sweep = load_sweep(tmp_path)
     (group,) = sweep.groups["cartpole"]
     assert group.label == "random" and len(group.runs) == 2
-    assert later_settings(group.runs) == {"evaluation.reachable_n": 1000,
-                                          "planner.ms_dtol": 1e-08}
+    assert later_settings(group.runs) == sweep.later["cartpole"] == {
+        "evaluation.reachable_n": 1000, "planner.ms_dtol": 1e-08}
+    report_main([str(tmp_path), "--out", str(tmp_path / "report")])
+    assert ("so they name no group: `evaluation.reachable_n` = 1000, `planner.ms_dtol` = 1e-08."
+            in (tmp_path / "report" / "report.md").read_text())
     # a third run off the default: ms_dtol now tells the runs apart (the older one as
     # None); reachable_n, at its default wherever it is set, still does not
     shutil.copytree(tmp_path / "random_seed1", tmp_path / "random_seed2")

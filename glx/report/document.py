@@ -10,7 +10,7 @@ from typing import Any
 from glx.config import flatten_config, safe_name
 from glx.outputs import DIMENSION_METRICS, SCALAR_METRICS
 from glx.report.figures import FigureOptions, captions, write_figures
-from glx.report.sweep import DERIVED, Group, Sweep, later_settings
+from glx.report.sweep import DERIVED, Group, Sweep
 from glx.report.tables import TITLES, final_table, scalar_table, time_table, write_csvs
 from glx.report.trajectories import reach_rows, trajectory_figure
 
@@ -79,7 +79,7 @@ def system_report(sweep: Sweep, system: str, opts: FigureOptions,
     if derived:
         lines += ["Settings the system worked out itself (the same settings give the same "
                   "values):", "", *derived, ""]
-    later = later_settings([r for g in groups for r in g.runs])
+    later = sweep.later.get(system, {})
     if later:
         lines += ["Settings glx gained after some of these runs, at their defaults wherever "
                   "they are set (a default keeps what glx did before: the older runs lack at "

@@ -116,6 +116,7 @@ class Sweep:
     root: Path
     runs: list[Job]
     groups: dict[str, list[Group]]     # system -> groups
+    later: dict[str, dict[str, Any]] = field(default_factory=dict)  # system -> later_settings
 
     def jobs(self, status: str, system: str | None = None) -> list[Job]:
         return [r for r in self.runs if r.status == status
@@ -191,13 +192,13 @@ def later_settings(runs: list[Job]) -> dict[str, Any]:
     absent from some runs and off its default in others still splits them."""
     every = [_settings(r) for r in runs]
     defaults, options = glx_defaults(), set(group_options("method"))
+    own = {m: flatten_config(group_file("method", m), "method.")
+           for m in {r.method for r in runs} if m in options}
 
     def default(key: str, method: str) -> Any:
         if not key.startswith("method."):
             return defaults.get(key, _MISSING)
-        if method not in options:
-            return _MISSING
-        return flatten_config(group_file("method", method), "method.").get(key, _MISSING)
+        return own.get(method, {}).get(key, _MISSING)
 
     out = {}
     for key in sorted({k for s in every for k in s}):
@@ -210,10 +211,9 @@ def later_settings(runs: list[Job]) -> dict[str, Any]:
     return out
 
 
-def group_runs(runs: list[Job]) -> list[Group]:
+def group_runs(runs: list[Job], later: dict[str, Any]) -> list[Group]:
     """Group one system's complete runs by every setting that differs (seed aside; the
-    ``later_settings`` aside)."""
-    later = later_settings(runs)
+    runs' ``later_settings``, ``later``, aside)."""
     every = [{k: v for k, v in _settings(r).items() if k not in later} for r in runs]
     # a setting that is each run's own seed (``reference_seed: ${seed}``) is the seed
     seeds: dict[str, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
@@ -252,8 +252,9 @@ def load_sweep(root: str | Path) -> Sweep:
     dirs = {p.parent.parent if p.parent.name == HYDRA else p.parent
             for p in root.rglob(CONFIG)}
     runs = [job(d) for d in sorted(dirs)]
-    groups = {}
+    groups, later = {}, {}
     for system in sorted({r.system for r in runs if r.status == "complete"}):
-        groups[system] = group_runs([r for r in runs
-                                     if r.status == "complete" and r.system == system])
-    return Sweep(root, runs, groups)
+        complete = [r for r in runs if r.status == "complete" and r.system == system]
+        later[system] = later_settings(complete)
+        groups[system] = group_runs(complete, later[system])
+    return Sweep(root, runs, groups, later)
