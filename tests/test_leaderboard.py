@@ -139,9 +139,11 @@ def test_the_default_suite_covers_the_issue():
     names = {e.name for e in suite.entries}
     assert {"random", *paper_methods(), *field_methods(), "reach", "mi"} <= names
     assert all(t.why for t in suite.tasks)
-    paper = [t for t in suite.tasks if t.name in ("cartpole", "reacher2", "reacher3")]
+    paper = [suite.task(name) for name in ("cartpole", "reacher2", "reacher3")]
     assert all(len(t.seeds) == 20 for t in paper) and all(len(t.seeds) >= 10
                                                           for t in suite.tasks)
+    with pytest.raises(KeyError, match="nope"):
+        suite.task("nope")
 
 
 @pytest.mark.parametrize("kwargs, message", [
@@ -312,7 +314,7 @@ def test_areas_are_over_the_same_samples_when_a_run_is_shorter(tmp_path):
     config = metrics.with_name("config.yaml")  # a complete run of one iteration
     config.write_text(config.read_text().replace("n_iter: 2", "n_iter: 1"))
     suite = load_suite(SUITE, check=False)
-    task = next(t for t in suite.tasks if t.name == "pendulum")
+    task = suite.task("pendulum")
     res = lb.task_results(tmp_path / "runs", task, suite.entries)
     # one iteration left for sepa's seed 1: every curve of the task cut to one iteration
     assert {len(c) for r in res.values() for cs in r.curves.values() for c in cs.values()} == {1}

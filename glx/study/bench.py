@@ -60,7 +60,7 @@ def task_table(board: Board, task: str) -> list[str]:
 def still_to_run(board: Board, task: str) -> str:
     """The sentence naming a task's entries short of its seeds, with the seeds they have
     and the command that continues them; '' where every entry has them all."""
-    seeds = len(next(t for t in board.suite.tasks if t.name == task).seeds)
+    seeds = len(board.suite.task(task).seeds)
     have = {e.name: len(board.results[task][e.name].seeds) if e.name in board.results[task]
             else 0 for e in board.suite.entries}
     short = [f"{e} ({n} of {seeds})" for e, n in have.items() if n < seeds]
@@ -226,7 +226,7 @@ def board_lines(board: Board, figures: Path | None, link: str = "") -> list[str]
               "long-term areas, reachable score the same on visited states; NLPD: final "
               "one-step, mean over dimensions (nats); s per run: median in-loop seconds.", ""]
     for task in board.tasks:
-        spec = next(t for t in board.suite.tasks if t.name == task)
+        spec = board.suite.task(task)
         box, visited = separation(board, task), separation(board, task, "reachable")
         lines += [f"#### {task}", "", f"{spec.why} (`{' '.join(spec.overrides)}`, up to "
                   f"{seeds[task]} seeds)", "", *task_table(board, task), "",

@@ -73,6 +73,13 @@ class Suite:
     entries: tuple[Entry, ...]
     config: DictConfig
 
+    def task(self, name: str) -> Task:
+        """The task called ``name`` (a ``KeyError`` naming it where there is none)."""
+        for task in self.tasks:
+            if task.name == name:
+                return task
+        raise KeyError(name)
+
     def yaml(self) -> str:
         """The suite's settings after every override (``--cfg``)."""
         return OmegaConf.to_yaml(self.config)
