@@ -275,3 +275,19 @@ def test_fused_rollout_matches_step_by_step_autograd(kw):
     # at most 1.6e-12 apart (values and gradients); 1e-9 leaves a margin of 600
     for ours, ref in zip(*grads, strict=True):
         torch.testing.assert_close(ours, ref, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("target", ["next", "delta"])
+def test_far_from_its_data_the_gp_predicts_its_prior_mean(target):
+    """The zero-mean prior on each RMS-scaled output: far from the data the prediction
+    is ``x' = 0`` with the paper's targets and ``x' = x`` with delta targets (what
+    ``benchmarks/prior_only.py`` scores as a model that has learnt nothing)."""
+    sys, f, u, f_next = _data()
+    model = _model(sys, target=target)
+    model.fit(f, u, f_next)
+    far = f[:5] + 1e3  # a thousand units from every training input on each coordinate
+    mean, _ = model.predict(far, u[:5])
+    prior = far if target == "delta" else torch.zeros_like(far)
+    # the cross-covariances to the data are exp(-d^2 / 2 l^2) with d >= 1e3 in every
+    # coordinate, far below double precision unless a lengthscale exceeds ~100
+    torch.testing.assert_close(mean, prior, rtol=0, atol=1e-9)
