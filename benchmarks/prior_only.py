@@ -3,15 +3,15 @@
     python benchmarks/prior_only.py                      # every task with runs in results/
     python benchmarks/prior_only.py --tasks reacher2 pendulum --results results
 
-Far from its data a GP predicts its prior mean. glx's models have a zero-mean prior on
-each (RMS-scaled) output, so that mean is ``x_{t+1} = 0`` with the paper's targets and
-``x_{t+1} = x_t`` with ``model.target=delta``. This script scores those two predictions
-with glx's own evaluator (``glx.evaluation.Evaluator``, the run's evaluation settings and
-seeds), on the paper's box and on the states the system visits, and prints them as error
-÷ random (``glx.study.stats``: divided by random actions' mean final RMSE per dimension
-over the committed runs, averaged over the dimensions) beside every study method's mean
-final error ÷ random, with either model. A method whose error sits at its prior's level
-has learnt nothing the measure can see.
+Far from its data a GP predicts its prior mean: ``x' = 0`` with the paper's targets and
+``x' = x`` with ``model.target=delta`` (``glx.evaluation.prior``). This script scores the
+two with glx's own evaluator (the runs' evaluation settings and seeds), on the paper's box
+and on the states the system visits, as error ÷ random (``glx.study.stats``: divided by
+random actions' mean final RMSE per dimension over the task's complete runs, averaged over
+the dimensions), beside the mean final error ÷ random of every method in each of the
+task's run folders (``runs``, ``runs_delta``, ...). A method whose error is not below its
+prior's has learnt nothing the measure can see. (The leaderboard states the same per task
+from the areas, ``glx.study.leaderboard.task_prior``.)
 """
 
 from __future__ import annotations
@@ -20,12 +20,11 @@ import argparse
 import statistics
 from pathlib import Path
 
-import torch
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
-from torch import Tensor
 
 from glx.evaluation import Evaluator
+from glx.evaluation.prior import prior_rmse
 from glx.methods.catalog import method_names
 from glx.outputs import CONFIG
 from glx.study.runs import complete_runs, run_name
@@ -35,30 +34,6 @@ from glx.study.stats import error_ratio, random_baseline
 MEASURES = {"one-step": "onestep_rmse", "long-term": "longterm_rmse",
             "visited one-step": "reachable_onestep_rmse",
             "visited long-term": "reachable_longterm_rmse"}
-
-
-class PriorMean:
-    """A model that has seen no data: its prediction is the prior mean (0, or with
-    ``delta`` the current GP state), its variance 1 (unused by the RMSE)."""
-
-    def __init__(self, delta: bool) -> None:
-        self.delta = delta
-
-    def predict(self, f: Tensor, u: Tensor) -> tuple[Tensor, Tensor]:
-        mean = f.clone() if self.delta else torch.zeros_like(f)
-        return mean, torch.ones_like(f)
-
-
-def prior_rmse(evaluator: Evaluator, delta: bool) -> dict[str, dict[str, float]]:
-    """The prior mean's RMSE per dimension on each measure's samples."""
-    model = PriorMean(delta)
-    out = {"onestep_rmse": evaluator.onestep(model)[0],
-           "longterm_rmse": evaluator.longterm(model)[0]}
-    if evaluator.reachable is not None:  # runs older than the visited states' measure
-        visited = evaluator.on_reachable(model)
-        out.update({f: visited[f] for f in ("reachable_onestep_rmse",
-                                            "reachable_longterm_rmse")})
-    return out
 
 
 def final(runs: Path, method: str, family: str) -> dict[int, dict[str, float]]:
@@ -81,9 +56,8 @@ def task_table(results: Path, task: str) -> list[str]:
 
     lines = [f"### {task}", "", "| prediction | seeds | " + " | ".join(MEASURES) + " |",
              "|---|---|" + "---|" * len(MEASURES)]
-    for delta, name in ((False, "prior mean, paper's targets (x' = 0)"),
-                        (True, "prior mean, delta targets (x' = x)")):
-        lines.append(f"| {name} | – | {cells(prior_rmse(evaluator, delta))} |")
+    for prior, rmse in prior_rmse(evaluator).items():
+        lines.append(f"| prior mean, {prior} | – | {cells(rmse)} |")
     for folder in sorted((results / task).glob("runs*")):
         setting = folder.name.partition("_")[2]
         for method in method_names():

@@ -133,6 +133,14 @@ def glx_defaults() -> dict[str, Any]:
     return out
 
 
+def evaluation_settings(cfg: Any) -> dict[str, Any]:
+    """What a run's evaluation samples depend on, resolved: its ``system`` and
+    ``evaluation`` settings and its ``rollout_length`` (the visited states' horizon)."""
+    return {"system": OmegaConf.to_container(cfg.system, resolve=True),
+            "evaluation": OmegaConf.to_container(cfg.evaluation, resolve=True),
+            "rollout_length": int(cfg.rollout_length)}
+
+
 def safe_name(text: Any) -> str:
     """``text`` usable as one path component: ``dmc:cartpole/swingup`` ->
     ``dmc-cartpole-swingup`` (run dirs are named by ``system_name``)."""

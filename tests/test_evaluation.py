@@ -211,3 +211,30 @@ def test_the_true_dynamics_score_zero_on_the_reachable_set():
     assert max(out["reachable_onestep_rmse"].values()) < 1e-9
     assert max(out["reachable_longterm_rmse"].values()) < 1e-9
     assert ev.reachable.longterm_u.shape == (10, 4, 1) and len(ev.reachable.onestep_f) == 40
+
+
+def test_the_prior_means_are_scored_as_zero_and_persistence_by_hand():
+    """``glx.evaluation.prior``: x' = 0 errs by the RMS of the true next states, x' = x by
+    the RMS of the change; over K long-term steps the prior mean stays where it began."""
+    from glx.evaluation.prior import prior_rmse
+
+    sys = CartPole()
+    ev = Evaluator(sys, n_onestep=30, longterm_steps=4, n_trajectories=2, trajectory_length=10,
+                   starts_per_trajectory=5, reachable_n=40, reachable_rollouts=9,
+                   rollout_length=20)
+    r = ev.reachable
+    sets = {"onestep_rmse": (ev.onestep_f, ev.onestep_true),
+            "longterm_rmse": (ev.longterm_f0, ev.longterm_true),
+            "reachable_onestep_rmse": (r.onestep_f, r.onestep_true),
+            "reachable_longterm_rmse": (r.longterm_f0, r.longterm_true)}
+    got = prior_rmse(ev)
+    for prior, start in (("x′ = 0", lambda f: np.zeros_like(f)), ("x′ = x", lambda f: f)):
+        assert set(got[prior]) == set(sets)
+        for family, (f, true) in sets.items():
+            f, true = f.numpy(), true.numpy()
+            by_hand = np.sqrt(((true - start(f)) ** 2).mean(0))
+            # the same n <= 40 non-negative squares summed in another order differ by at
+            # most n eps of their sum; the square root halves that, 4 covers the rest
+            rtol = 4 * len(f) * np.finfo(float).eps
+            np.testing.assert_allclose([got[prior][family][n] for n in sys.feature_names],
+                                       by_hand, rtol=rtol, atol=0)

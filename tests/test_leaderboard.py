@@ -16,7 +16,7 @@ from glx.methods.catalog import field_methods, paper_methods
 from glx.study import leaderboard as lb
 from glx.study import sweep
 from glx.study.__main__ import main as study_main
-from glx.study.bench import still_to_run
+from glx.study.bench import prior_line, still_to_run
 from glx.study.runs import SETTINGS
 from glx.study.stats import holm
 from glx.study.suite import Entry, load_suite
@@ -108,6 +108,7 @@ def test_the_command_rebuilds_the_leaderboard_and_the_figures(tmp_path):
                        "--readme", str(readme)]) == 0
     text = doc.read_text()
     assert "| sepa+closed |" in text and "### Mean ranks" in text and text.endswith("rest\n")
+    assert "A model that has learnt nothing" in text
     assert "![curves, pendulum](bench/pendulum.png)" in text
     assert {p.name for p in figures.iterdir()} == {"double_integrator.png", "pendulum.png",
                                                    "ranks.png"}
@@ -337,3 +338,52 @@ def test_the_holm_floor_is_the_smallest_corrected_p():
     assert holm_floor(20, 105) == ""  # 105 · 2/2^20 = 2e-4: Holm can reject
     assert holm_floor(10, 25) == ""  # 25 · 2/1024 = 0.049 < 0.05
     assert holm_floor(10, 26) != ""
+
+
+def test_the_prior_levels_are_the_prior_means_errors_over_randoms_by_hand(board):
+    kept = json.loads((RUNS / "pendulum" / lb.PRIOR_FILE).read_text())["rmse"]
+    for prior in ("x′ = 0", "x′ = x"):
+        parts = []
+        for measure, family in (("one-step", "onestep_rmse"), ("long-term", "longterm_rmse")):
+            finals = [_records("pendulum", "random", s)[-1][family] for s in (0, 1, 2)]
+            base = {d: sum(f[d] for f in finals) / len(finals) for d in finals[0]}
+            level = sum(kept[prior][family][d] / base[d] for d in base) / len(base)
+            # a mean of 3 finals, then of 3 ratios, rounded in another order
+            assert board.prior["pendulum"][prior][measure] == pytest.approx(level, rel=1e-14)
+            parts.append(level)
+        assert board.prior["pendulum"][prior]["score"] == pytest.approx(sum(parts) / 2,
+                                                                        rel=1e-14)
+    line = prior_line(board, "pendulum")
+    assert "(x′ = 0)" in line and "(x′ = x)" in line
+    below = sum(board.mean_score("pendulum", e) < min(board.prior["pendulum"][p]["score"]
+                                                      for p in ("x′ = 0", "x′ = x"))
+                for e in board.results["pendulum"] if e != "random")
+    assert f"{below} of {len(board.results['pendulum']) - 1} entries below" in line
+
+
+def test_a_tasks_prior_is_computed_once_and_again_when_its_settings_change(tmp_path):
+    import shutil
+
+    shutil.copytree(RUNS / "double_integrator", tmp_path / "double_integrator")
+    path = tmp_path / "double_integrator" / lb.PRIOR_FILE
+    committed = json.loads(path.read_text())
+    path.unlink()
+    task = load_suite(SUITE, check=False).task("double_integrator")
+    levels = lb.task_prior(tmp_path, task)
+    written = json.loads(path.read_text())
+    assert written["settings"] == committed["settings"]
+    # the committed file may come from another CPU, whose float64 roundings of the same
+    # short rollouts differ by some ulps: 1e-9 is that with a wide margin
+    for prior, families in committed["rmse"].items():
+        for family, dims in families.items():
+            assert written["rmse"][prior][family] == pytest.approx(dims, rel=1e-9)
+    # read back where the settings are the same: a changed number shows it was read ...
+    written["rmse"]["x′ = 0"]["onestep_rmse"] = {d: 1e9 for d in
+                                                 written["rmse"]["x′ = 0"]["onestep_rmse"]}
+    path.write_text(json.dumps(written))
+    assert lb.task_prior(tmp_path, task)["x′ = 0"]["one-step"] > 1e6
+    # ... and computed again where they differ
+    written["settings"]["evaluation"]["n_onestep"] += 1
+    path.write_text(json.dumps(written))
+    again = lb.task_prior(tmp_path, task)
+    assert all(again[p] == levels[p] for p in levels)  # the same CPU: the same numbers

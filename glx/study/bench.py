@@ -19,6 +19,7 @@ from glx.study.leaderboard import (
     separation,
 )
 from glx.study.stats import ALPHA
+from glx.study.suite import BASELINE
 
 
 def _fmt(value: float | None) -> str:
@@ -55,6 +56,27 @@ def task_table(board: Board, task: str) -> list[str]:
                     f"{_fmt(_mean(res.nlpd.get('reachable nlpd', {})))} | "
                     f"{_fmt(_median(res.seconds))} |")
     return rows
+
+
+def prior_line(board: Board, task: str) -> str:
+    """The sentence giving what a model that has learnt nothing scores on ``task`` and
+    how many entries score below it; '' without the task's prior levels."""
+    levels = board.prior.get(task)
+    if not levels:
+        return ""
+    parts = []
+    for score, label in (("score", "score"), ("reachable", "reachable score")):
+        values = {p: v[score] for p, v in levels.items() if score in v}
+        if not values:
+            continue
+        floor = min(values.values())
+        means = [m for e in board.results[task]
+                 if e != BASELINE and (m := board.mean_score(task, e, score)) is not None]
+        below = sum(m < floor for m in means)
+        parts.append(f"{label} {' and '.join(f'{_fmt(v)} ({p})' for p, v in values.items())}"
+                     f", {below} of {len(means)} entries below the better")
+    return ("A model that has learnt nothing (the GP's prior mean as its prediction: "
+            "x′ = 0, or x′ = x as with delta targets): " + "; ".join(parts) + ".")
 
 
 def still_to_run(board: Board, task: str) -> str:
@@ -234,6 +256,8 @@ def board_lines(board: Board, figures: Path | None, link: str = "") -> list[str]
                   f"after Holm over the pairs): by the score {box[0]} of {box[2]} ({box[1]}), "
                   f"by the reachable score {visited[0]} of {visited[2]} ({visited[1]})."
                   + holm_floor(seeds[task], max(box[2], visited[2])), ""]
+        if line := prior_line(board, task):
+            lines += [line, ""]
         if todo := still_to_run(board, task):
             lines += [todo, ""]
         if figures is not None:

@@ -18,6 +18,11 @@ with a setting), from the entry's complete run dirs:
 * **Tests.** The leader (the lowest mean rank) against every other entry on every task:
   one-sided paired Wilcoxon signed-rank over the seeds both have (a seed's runs share
   their initial data), Holm's correction over the whole table.
+* **A model that has learnt nothing.** Per task, the error ÷ random of the GP's prior
+  mean as the prediction (``glx.evaluation.prior``: ``x' = 0``, and ``x' = x`` as with
+  delta targets), a constant curve, so its areas are its errors: an entry not below the
+  better of them has learnt nothing that score can see. Computed from the task's
+  evaluation settings once and kept in ``<results>/<task>/prior_mean.json``.
 * **Beside them.** The final one-step negative log predictive density (mean over
   dimensions; lower is better; it rewards a calibrated variance as well as an accurate
   mean) on both sets, and the median in-loop seconds of a run; per task, how many pairs
@@ -29,12 +34,20 @@ with a setting), from the entry's complete run dirs:
 
 from __future__ import annotations
 
+import json
+import os
 import statistics
+import subprocess
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from omegaconf import OmegaConf
+
+from glx.config import evaluation_settings
 from glx.methods.catalog import field_methods
+from glx.outputs import CONFIG
 from glx.study.runs import complete_runs
 from glx.study.stats import ALPHA, error_ratio, holm, paired, random_baseline
 from glx.study.suite import BASELINE, Entry, Suite, Task
@@ -47,6 +60,8 @@ MEASURES = {"one-step": "onestep_rmse", "long-term": "longterm_rmse",
 SCORES = {"score": ("one-step", "long-term"),
           "reachable": ("reachable one-step", "reachable long-term")}
 NLPD = {"nlpd": "onestep_nlpd", "reachable nlpd": "reachable_onestep_nlpd"}
+#: a task's prior means' RMSEs, beside its runs (``prior_rmse``)
+PRIOR_FILE = "prior_mean.json"
 
 
 @dataclass
@@ -73,6 +88,17 @@ class Result:
         return {s: statistics.fmean(a[s] for a in areas) for s in sorted(seeds)}
 
 
+def random_base(rnd: Mapping[int, Sequence]) -> dict[str, dict[str, float]]:
+    """``{measure: random actions' mean final RMSE per dimension}``: the denominators, for
+    the measures every random run records."""
+    base = {}
+    for measure, family in MEASURES.items():
+        finals = {seed: getattr(r[-1], family) for seed, r in rnd.items()}
+        if all(finals.values()):
+            base[measure] = random_baseline(finals)
+    return base
+
+
 def task_results(results: Path, task: Task, entries: Sequence[Entry]) -> dict[str, Result]:
     """``{entry name: Result}`` of one task, for the entries that have complete runs; ``{}``
     without complete random runs (the denominators)."""
@@ -81,11 +107,7 @@ def task_results(results: Path, task: Task, entries: Sequence[Entry]) -> dict[st
     rnd = runs.get(BASELINE) or {}
     if not rnd:
         return {}
-    base = {}
-    for measure, family in MEASURES.items():
-        finals = {seed: getattr(r[-1], family) for seed, r in rnd.items()}
-        if all(finals.values()):
-            base[measure] = random_baseline(finals)
+    base = random_base(rnd)
     out = {}
     for name, by_seed in runs.items():
         if not by_seed:
@@ -116,6 +138,40 @@ def task_results(results: Path, task: Task, entries: Sequence[Entry]) -> dict[st
     return out
 
 
+def task_prior_rmse(results: Path, task: Task, seed: int) -> dict[str, dict[str, dict[str, float]]]:
+    """``{prior: {record family: {dimension: RMSE}}}`` of the GP's two prior means on
+    ``task`` under the evaluation settings of its random run ``seed``: read from
+    ``<results>/<task>/prior_mean.json`` where that holds them for the same settings,
+    else written there first by ``python -m glx.evaluation.prior`` (which builds the
+    task's system: the study itself only reads run dirs)."""
+    config = Entry.parse(BASELINE).run_dir(results, task, seed) / CONFIG
+    settings = evaluation_settings(OmegaConf.load(config))
+    path = results / task.name / PRIOR_FILE
+    if not (path.is_file() and json.loads(path.read_text()).get("settings") == settings):
+        env = {**os.environ, "MUJOCO_GL": "disable"}
+        subprocess.run([sys.executable, "-m", "glx.evaluation.prior", str(config), str(path)],
+                       env=env, check=True)
+    return json.loads(path.read_text())["rmse"]
+
+
+def task_prior(results: Path, task: Task) -> dict[str, dict[str, float]]:
+    """``{prior: {measure or score: error ÷ random}}`` of the two prior means on ``task``
+    (constant curves: each area is the error itself); ``{}`` without complete random
+    runs."""
+    rnd = complete_runs(Entry.parse(BASELINE).runs(results, task), BASELINE, task.seeds)
+    if not rnd:
+        return {}
+    base = random_base(rnd)
+    out = {}
+    for prior, rmse in task_prior_rmse(results, task, next(iter(rnd))).items():
+        levels = {m: error_ratio(rmse[MEASURES[m]], b) for m, b in base.items()
+                  if MEASURES[m] in rmse}
+        levels.update({name: statistics.fmean(levels[m] for m in parts)
+                       for name, parts in SCORES.items() if all(m in levels for m in parts)})
+        out[prior] = levels
+    return out
+
+
 def ranks(means: Mapping[str, float]) -> dict[str, float]:
     """Places 1, 2, ... by ascending value; tied values share the mean of their places."""
     order = sorted(means, key=means.__getitem__)
@@ -139,6 +195,8 @@ class Board:
     rank: dict[str, dict[str, float]]  # score name -> entry -> mean rank
     task_ranks: dict[str, dict[str, dict[str, float]]]  # score name -> task -> entry -> rank
     ranked: dict[str, list[str]]  # score name -> the tasks its mean ranks are over
+    prior: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
+    # task -> prior mean -> measure or score -> error ÷ random (``task_prior``)
 
     @property
     def tasks(self) -> list[str]:
@@ -192,7 +250,7 @@ def ranked_block(means: Mapping[str, Mapping[str, float | None]], entries: Seque
     return best[3], best[4]
 
 
-def leaderboard(suite: Suite, results: Path) -> Board:
+def leaderboard(suite: Suite, results: Path, prior: bool = True) -> Board:
     """Read every task's runs and rank the entries (the module docstring).
 
     Per score, the ranks are those of ``ranked_block``: the largest block of tasks x
@@ -200,10 +258,14 @@ def leaderboard(suite: Suite, results: Path) -> Board:
     scored so on a majority of the tasks), each task's ranks among the block's
     entries alone, so that every mean rank is over the same tasks, competitors and seeds
     (an entry still running is not placed on a mean of its first few seeds); the other
-    entries and tasks appear in their tasks' tables without a place.
+    entries and tasks appear in their tasks' tables without a place. With ``prior``,
+    every task with runs gets its prior means' levels (``task_prior``).
     """
     per_task = {t.name: task_results(results, t, suite.entries) for t in suite.tasks}
     board = Board(suite, per_task, {}, {}, {})
+    if prior:
+        board.prior = {t.name: task_prior(results, t) for t in suite.tasks
+                       if per_task[t.name]}
     names = [e.name for e in suite.entries]
     seeds = {t.name: len(t.seeds) for t in suite.tasks}
 
