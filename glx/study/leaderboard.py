@@ -60,7 +60,7 @@ MEASURES = {"one-step": "onestep_rmse", "long-term": "longterm_rmse",
 SCORES = {"score": ("one-step", "long-term"),
           "reachable": ("reachable one-step", "reachable long-term")}
 NLPD = {"nlpd": "onestep_nlpd", "reachable nlpd": "reachable_onestep_nlpd"}
-#: a task's prior means' RMSEs, beside its runs (``prior_rmse``)
+#: a task's prior means' RMSEs, beside its runs (``task_prior_rmse``)
 PRIOR_FILE = "prior_mean.json"
 
 
@@ -250,7 +250,7 @@ def ranked_block(means: Mapping[str, Mapping[str, float | None]], entries: Seque
     return best[3], best[4]
 
 
-def leaderboard(suite: Suite, results: Path, prior: bool = True) -> Board:
+def leaderboard(suite: Suite, results: Path) -> Board:
     """Read every task's runs and rank the entries (the module docstring).
 
     Per score, the ranks are those of ``ranked_block``: the largest block of tasks x
@@ -258,14 +258,12 @@ def leaderboard(suite: Suite, results: Path, prior: bool = True) -> Board:
     scored so on a majority of the tasks), each task's ranks among the block's
     entries alone, so that every mean rank is over the same tasks, competitors and seeds
     (an entry still running is not placed on a mean of its first few seeds); the other
-    entries and tasks appear in their tasks' tables without a place. With ``prior``,
-    every task with runs gets its prior means' levels (``task_prior``).
+    entries and tasks appear in their tasks' tables without a place. Every task with
+    runs gets its prior means' levels (``task_prior``).
     """
     per_task = {t.name: task_results(results, t, suite.entries) for t in suite.tasks}
     board = Board(suite, per_task, {}, {}, {})
-    if prior:
-        board.prior = {t.name: task_prior(results, t) for t in suite.tasks
-                       if per_task[t.name]}
+    board.prior = {t.name: task_prior(results, t) for t in suite.tasks if per_task[t.name]}
     names = [e.name for e in suite.entries]
     seeds = {t.name: len(t.seeds) for t in suite.tasks}
 
