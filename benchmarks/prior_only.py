@@ -27,13 +27,9 @@ from glx.evaluation import Evaluator
 from glx.evaluation.prior import prior_rmse
 from glx.methods.catalog import method_names
 from glx.outputs import CONFIG
+from glx.study.leaderboard import MEASURES
 from glx.study.runs import complete_runs, run_name
 from glx.study.stats import error_ratio, random_baseline
-
-#: the four measures: column -> the record's family of final RMSEs
-MEASURES = {"one-step": "onestep_rmse", "long-term": "longterm_rmse",
-            "visited one-step": "reachable_onestep_rmse",
-            "visited long-term": "reachable_longterm_rmse"}
 
 
 def final(runs: Path, method: str, family: str) -> dict[int, dict[str, float]]:
