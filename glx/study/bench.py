@@ -158,7 +158,9 @@ def _band(values: list[float]) -> tuple[float, float, float]:
 
 
 def curves_figure(board: Board, task: str, out: Path) -> Path:
-    """A task's curves: median and quartiles over seeds of each measure, every entry."""
+    """A task's curves: median and quartiles over seeds of each measure, every entry; the
+    better prior mean's level (a model that has learnt nothing) as a black dash-dotted
+    line, unless it lies above every curve's range."""
     from glx.report.figures import pyplot_style
 
     plt, rc = pyplot_style()
@@ -181,6 +183,11 @@ def curves_figure(board: Board, task: str, out: Path) -> Path:
                 ax.fill_between(res.samples, lo, hi, color=cmap(i % 20), alpha=0.08, lw=0)
             ax.axhline(1.0, color="0.5", lw=0.6, ls=":")
             ax.set_yscale("log")  # ratios from several times random's final to a tenth
+            floor = [v[measure] for v in board.prior.get(task, {}).values() if measure in v]
+            if floor:  # shown below the curves (where it tells most), left off far above
+                low, high = ax.get_ylim()
+                ax.axhline(min(floor), color="k", lw=0.9, ls="-.", label="learnt nothing")
+                ax.set_ylim(min(low, 0.9 * min(floor)), high)
             ax.set_title(measure)
             ax.set_xlabel("samples")
             ax.grid(alpha=0.25, lw=0.5)
@@ -246,7 +253,10 @@ def board_lines(board: Board, figures: Path | None, link: str = "") -> list[str]
               "Areas: the mean over iterations of error ÷ random's final (1 = random "
               "actions' final error throughout); score = the mean of the one-step and "
               "long-term areas, reachable score the same on visited states; NLPD: final "
-              "one-step, mean over dimensions (nats); s per run: median in-loop seconds.", ""]
+              "one-step, mean over dimensions (nats); s per run: median in-loop seconds. "
+              "In the curves, the black dash-dotted line is the better prior mean's level "
+              "(a model that has learnt nothing), left off where it lies above them all.",
+              ""]
     for task in board.tasks:
         spec = board.suite.task(task)
         box, visited = separation(board, task), separation(board, task, "reachable")
