@@ -20,11 +20,9 @@ import argparse
 import statistics
 from pathlib import Path
 
-from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
-from glx.evaluation import Evaluator
-from glx.evaluation.prior import prior_rmse
+from glx.evaluation.prior import prior_rmse, run_evaluator
 from glx.methods.catalog import method_names
 from glx.outputs import CONFIG
 from glx.study.leaderboard import MEASURES
@@ -40,9 +38,8 @@ def final(runs: Path, method: str, family: str) -> dict[int, dict[str, float]]:
 
 def task_table(results: Path, task: str) -> list[str]:
     runs = results / task / "runs"
-    cfg = OmegaConf.load(runs / run_name("random", 0) / CONFIG)
-    evaluator = Evaluator(instantiate(cfg.system), **cfg.evaluation,
-                          rollout_length=int(cfg.rollout_length))
+    first = next(iter(complete_runs(runs, "random")))
+    evaluator = run_evaluator(OmegaConf.load(runs / run_name("random", first) / CONFIG))
     randoms = {f: final(runs, "random", f) for f in MEASURES.values()}
     base = {f: random_baseline(r) if r else None for f, r in randoms.items()}
 
@@ -75,7 +72,7 @@ def main() -> None:
     parser.add_argument("--results", type=Path, default=Path("results"))
     args = parser.parse_args()
     tasks = args.tasks or sorted(p.parent.name for p in args.results.glob("*/runs")
-                                 if (p / run_name("random", 0) / CONFIG).is_file())
+                                 if complete_runs(p, "random"))
     for task in tasks:
         print("\n".join(task_table(args.results, task)), flush=True)
 

@@ -54,15 +54,17 @@ def main() -> None:
         cond = sv[:, 0] / sv[:, 1]
     print(f"cond(J): median {np.median(cond):.1f}, 90 % quantile {np.quantile(cond, 0.9):.0f}"
           f"; |sin θ2| < 0.05 at {np.mean(np.abs(np.sin(pos[:, 1])) < 0.05):.0%} of states")
+    # J's weakest direction where J has one (x0 itself, exactly singular, has none)
+    regular = np.flatnonzero(sv[:, 1] > 1e-12 * sv[:, 0])
     eps, gains = 1e-4, []
-    for i in rng.choice(len(pos), min(300, len(pos)), replace=False):
+    for i in rng.choice(regular, min(300, len(regular)), replace=False):
         left, _, _ = np.linalg.svd(jac[i])
         dq = np.linalg.lstsq(jac[i], left[:, 1] * eps, rcond=None)[0]
         a = system.encode(*sim.step(pos[i:i + 1], vel[i:i + 1], act[i:i + 1]))[0, 4:]
         b = system.encode(*sim.step(pos[i:i + 1], vel[i:i + 1] + dq, act[i:i + 1]))[0, 4:]
-        gains.append(float(np.linalg.norm(b - a)) / eps)
-    print(f"|dv'| / |dv| along J's weakest direction: median {np.median(gains):.2f}, "
-          f"90 % quantile {np.quantile(gains, 0.9):.2f}")
+        gains.append(float(np.linalg.norm(b - a) / np.linalg.norm(jac[i] @ dq)))
+    print(f"|dv'| / |dv| along J's weakest direction ({len(gains)} states where J is "
+          f"regular): median {np.median(gains):.2f}, 90 % quantile {np.quantile(gains, 0.9):.2f}")
 
 
 if __name__ == "__main__":

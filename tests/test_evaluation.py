@@ -238,3 +238,7 @@ def test_the_prior_means_are_scored_as_zero_and_persistence_by_hand():
             rtol = 4 * len(f) * np.finfo(float).eps
             np.testing.assert_allclose([got[prior][family][n] for n in sys.feature_names],
                                        by_hand, rtol=rtol, atol=0)
+    # without the visited states (runs older than that measure) only the box is scored
+    box = Evaluator(sys, n_onestep=30, longterm_steps=4, n_trajectories=2,
+                    trajectory_length=10, starts_per_trajectory=5)
+    assert all(set(v) == {"onestep_rmse", "longterm_rmse"} for v in prior_rmse(box).values())

@@ -285,9 +285,10 @@ def test_far_from_its_data_the_gp_predicts_its_prior_mean(target):
     sys, f, u, f_next = _data()
     model = _model(sys, target=target)
     model.fit(f, u, f_next)
-    far = f[:5] + 1e3  # a thousand units from every training input on each coordinate
+    far = f[:5] + 1e3  # a thousand units from every training input on each state coordinate
     mean, _ = model.predict(far, u[:5])
     prior = far if target == "delta" else torch.zeros_like(far)
-    # the cross-covariances to the data are exp(-d^2 / 2 l^2) with d >= 1e3 in every
-    # coordinate, far below double precision unless a lengthscale exceeds ~100
+    # the cross-covariances to the data carry a factor exp(-d^2 / 2 l^2) per state
+    # coordinate with d ~ 1e3 (the actions are not moved): far below double precision
+    # unless every state lengthscale exceeds ~100
     torch.testing.assert_close(mean, prior, rtol=0, atol=1e-9)

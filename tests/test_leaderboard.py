@@ -353,12 +353,15 @@ def test_the_prior_levels_are_the_prior_means_errors_over_randoms_by_hand(board)
             parts.append(level)
         assert board.prior["pendulum"][prior]["score"] == pytest.approx(sum(parts) / 2,
                                                                         rel=1e-14)
-    line = prior_line(board, "pendulum")
-    assert "(x′ = 0)" in line and "(x′ = x)" in line
-    below = sum(board.mean_score("pendulum", e) < min(board.prior["pendulum"][p]["score"]
-                                                      for p in ("x′ = 0", "x′ = x"))
-                for e in board.results["pendulum"] if e != "random")
-    assert f"{below} of {len(board.results['pendulum']) - 1} entries below" in line
+    # the three entries' scores are 0.87-0.95 and their reachable scores 0.97-1.33
+    # (above): all above persistence's 0.62 on the box, all below its 99.1 on the visited
+    assert prior_line(board, "pendulum") == (
+        "A model that has learnt nothing (the GP's prior mean as its prediction: x′ = 0, or "
+        "x′ = x as with delta targets): score 1.64 (x′ = 0) and 0.62 (x′ = x), 0 of 3 "
+        "entries below the better; reachable score 1.88e+03 (x′ = 0) and 99.1 (x′ = x), 3 "
+        "of 3 entries below the better.")
+    assert [round(board.mean_score("pendulum", e, s), 2) for s in ("score", "reachable")
+            for e in ("sepa", "greedy", "sepa+closed")] == [0.95, 0.87, 0.95, 1.32, 0.97, 1.33]
 
 
 def test_a_tasks_prior_is_computed_once_and_again_when_its_settings_change(tmp_path):

@@ -15,12 +15,13 @@ benchmark's board asks for each task (``glx.study.leaderboard.task_prior``).
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 
 import torch
 from hydra.utils import instantiate
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
 from torch import Tensor
 
 from glx.config import evaluation_settings
@@ -59,14 +60,22 @@ def prior_rmse(evaluator: Evaluator) -> dict[str, dict[str, dict[str, float]]]:
     return out
 
 
+def run_evaluator(cfg: DictConfig) -> Evaluator:
+    """The evaluator of a run's resolved config (its system built anew)."""
+    return Evaluator(instantiate(cfg.system), **cfg.evaluation,
+                     rollout_length=int(cfg.rollout_length))
+
+
 def write_prior(config: Path, out: Path) -> None:
     """Score the priors under the evaluation settings of the run config ``config`` and
-    write ``{"settings": evaluation_settings, "rmse": prior_rmse}`` to ``out``."""
+    write ``{"settings": evaluation_settings, "rmse": prior_rmse}`` to ``out`` (whole or
+    not at all: through a temporary file)."""
     cfg = OmegaConf.load(config)
-    evaluator = Evaluator(instantiate(cfg.system), **cfg.evaluation,
-                          rollout_length=int(cfg.rollout_length))
-    out.write_text(json.dumps({"settings": evaluation_settings(cfg),
-                               "rmse": prior_rmse(evaluator)}, indent=1) + "\n")
+    text = json.dumps({"settings": evaluation_settings(cfg),
+                       "rmse": prior_rmse(run_evaluator(cfg))}, indent=1) + "\n"
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, out)
 
 
 if __name__ == "__main__":

@@ -75,6 +75,8 @@ def prior_line(board: Board, task: str) -> str:
         below = sum(m < floor for m in means)
         parts.append(f"{label} {' and '.join(f'{_fmt(v)} ({p})' for p, v in values.items())}"
                      f", {below} of {len(means)} entries below the better")
+    if not parts:
+        return ""
     return ("A model that has learnt nothing (the GP's prior mean as its prediction: "
             "x′ = 0, or x′ = x as with delta targets): " + "; ".join(parts) + ".")
 

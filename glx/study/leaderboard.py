@@ -138,6 +138,14 @@ def task_results(results: Path, task: Task, entries: Sequence[Entry]) -> dict[st
     return out
 
 
+def _kept_settings(path: Path) -> dict | None:
+    """The settings a prior file was computed for; ``None`` where there is none to read."""
+    try:
+        return json.loads(path.read_text()).get("settings")
+    except (FileNotFoundError, json.JSONDecodeError):
+        return None
+
+
 def task_prior_rmse(results: Path, task: Task, seed: int) -> dict[str, dict[str, dict[str, float]]]:
     """``{prior: {record family: {dimension: RMSE}}}`` of the GP's two prior means on
     ``task`` under the evaluation settings of its random run ``seed``: read from
@@ -147,7 +155,7 @@ def task_prior_rmse(results: Path, task: Task, seed: int) -> dict[str, dict[str,
     config = Entry.parse(BASELINE).run_dir(results, task, seed) / CONFIG
     settings = evaluation_settings(OmegaConf.load(config))
     path = results / task.name / PRIOR_FILE
-    if not (path.is_file() and json.loads(path.read_text()).get("settings") == settings):
+    if _kept_settings(path) != settings:
         env = {**os.environ, "MUJOCO_GL": "disable"}
         subprocess.run([sys.executable, "-m", "glx.evaluation.prior", str(config), str(path)],
                        env=env, check=True)
