@@ -16,7 +16,7 @@ from glx.methods.catalog import field_methods, paper_methods
 from glx.study import leaderboard as lb
 from glx.study import sweep
 from glx.study.__main__ import main as study_main
-from glx.study.bench import prior_line, still_to_run
+from glx.study.bench import blind_tasks, prior_line, still_to_run
 from glx.study.runs import SETTINGS
 from glx.study.stats import holm
 from glx.study.suite import Entry, load_suite
@@ -114,6 +114,7 @@ def test_the_command_rebuilds_the_leaderboard_and_the_figures(tmp_path):
                                                    "ranks.png"}
     front = readme.read_text()
     assert "| 1 |" in front and "![ranks per task](bench/ranks.png)" in front
+    assert "At most 20% of the entries beat a model that has learnt nothing" in front
 
 
 def test_the_driver_runs_only_the_seeds_not_finished(monkeypatch):
@@ -390,3 +391,16 @@ def test_a_tasks_prior_is_computed_once_and_again_when_its_settings_change(tmp_p
     path.write_text(json.dumps(written))
     again = lb.task_prior(tmp_path, task)
     assert all(again[p] == levels[p] for p in levels)  # the same CPU: the same numbers
+
+
+def test_the_tasks_where_a_score_sees_no_learning_are_named(board):
+    # pendulum's box score: 0 of 3 entries below persistence's 0.62 (the sentence above);
+    # the double integrator's: every entry below both priors, as on its visited states
+    assert blind_tasks(board) == (
+        "At most 20% of the entries beat a model that has learnt nothing (the better of the "
+        "GP's two prior means as the prediction) by the box's score on pendulum (0 of 3): "
+        "there the ranks order how far each model falls short of it.")
+    assert "on pendulum (0 of 3)" in blind_tasks(board, share=0.0)
+    assert "double_integrator" in blind_tasks(board, share=1.0)  # 3 of 3 <= 100 %
+    unscored = lb.Board(board.suite, board.results, board.rank, board.task_ranks, board.ranked)
+    assert blind_tasks(unscored) == ""  # no prior levels: nothing to say

@@ -58,27 +58,48 @@ def task_table(board: Board, task: str) -> list[str]:
     return rows
 
 
+def below_prior(board: Board, task: str, score: str = "score") -> tuple[int, int] | None:
+    """How many of ``task``'s entries (random actions left out) have a mean ``score``
+    below the better prior mean's, and of how many; ``None`` without that prior level."""
+    values = [v[score] for v in board.prior.get(task, {}).values() if score in v]
+    if not values:
+        return None
+    means = [m for e in board.results[task]
+             if e != BASELINE and (m := board.mean_score(task, e, score)) is not None]
+    return sum(m < min(values) for m in means), len(means)
+
+
 def prior_line(board: Board, task: str) -> str:
     """The sentence giving what a model that has learnt nothing scores on ``task`` and
     how many entries score below it; '' without the task's prior levels."""
-    levels = board.prior.get(task)
-    if not levels:
-        return ""
     parts = []
     for score, label in (("score", "score"), ("reachable", "reachable score")):
-        values = {p: v[score] for p, v in levels.items() if score in v}
-        if not values:
+        if (count := below_prior(board, task, score)) is None:
             continue
-        floor = min(values.values())
-        means = [m for e in board.results[task]
-                 if e != BASELINE and (m := board.mean_score(task, e, score)) is not None]
-        below = sum(m < floor for m in means)
+        values = {p: v[score] for p, v in board.prior[task].items() if score in v}
         parts.append(f"{label} {' and '.join(f'{_fmt(v)} ({p})' for p, v in values.items())}"
-                     f", {below} of {len(means)} entries below the better")
+                     f", {count[0]} of {count[1]} entries below the better")
     if not parts:
         return ""
     return ("A model that has learnt nothing (the GP's prior mean as its prediction: "
             "x′ = 0, or x′ = x as with delta targets): " + "; ".join(parts) + ".")
+
+
+def blind_tasks(board: Board, share: float = 0.2) -> str:
+    """The sentence naming, per score, the ranked tasks where at most ``share`` of the
+    entries score below a model that has learnt nothing (there the ranks order how far
+    each model falls short of its prior); '' where there are none."""
+    parts = []
+    for score, label in (("score", "the box's score"), ("reachable", "the reachable score")):
+        blind = [f"{t} ({c[0]} of {c[1]})" for t in board.ranked[score]
+                 if (c := below_prior(board, t, score)) and c[0] <= share * c[1]]
+        if blind:
+            parts.append(f"by {label} on {', '.join(blind)}")
+    if not parts:
+        return ""
+    return (f"At most {share:.0%} of the entries beat a model that has learnt nothing (the "
+            "better of the GP's two prior means as the prediction) " + "; ".join(parts)
+            + ": there the ranks order how far each model falls short of it.")
 
 
 def still_to_run(board: Board, task: str) -> str:
@@ -247,6 +268,8 @@ def board_lines(board: Board, figures: Path | None, link: str = "") -> list[str]
              f"The reachable mean ranks are over their own block: "
              f"{len(board.rank['reachable'])} entries on "
              f"{', '.join(board.ranked['reachable']) or 'no task'}.", ""]
+    if blind := blind_tasks(board):
+        lines += [blind, ""]
     if figures is not None:
         lines += [f"![ranks per task]({link}{figures.name}/ranks.png)", ""]
     lines += ["### The leader against the others", "", *test_table(board), "",
@@ -299,6 +322,8 @@ def headline(board: Board, top: int = 5, figure: str | None = None) -> list[str]
              "|---|---|---|---|",
              *(f"| {i + 1} | {e} | {board.rank['score'][e]:.2f} | "
                f"{_fmt(board.rank['reachable'].get(e))} |" for i, e in enumerate(order[:top]))]
+    if blind := blind_tasks(board):
+        lines += ["", blind]
     return lines + ([] if figure is None else ["", f"![ranks per task]({figure})"])
 
 
