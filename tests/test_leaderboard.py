@@ -404,3 +404,22 @@ def test_the_tasks_where_a_score_sees_no_learning_are_named(board):
     assert "double_integrator" in blind_tasks(board, share=1.0)  # 3 of 3 <= 100 %
     unscored = lb.Board(board.suite, board.results, board.rank, board.task_ranks, board.ranked)
     assert blind_tasks(unscored) == ""  # no prior levels: nothing to say
+
+
+def test_the_curves_draw_the_better_prior_in_every_panel(board, tmp_path, monkeypatch):
+    import matplotlib.axes
+
+    from glx.study.bench import curves_figure
+
+    drawn, axhline = [], matplotlib.axes.Axes.axhline
+
+    def spy(self, y=0, *args, **kwargs):
+        if kwargs.get("label") == "learnt nothing":
+            drawn.append(y)
+        return axhline(self, y, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.axes.Axes, "axhline", spy)
+    curves_figure(board, "pendulum", tmp_path)
+    # one panel per measure, in MEASURES' order, each at the lower of the two priors
+    levels = board.prior["pendulum"]
+    assert drawn == [min(v[m] for v in levels.values()) for m in lb.MEASURES]
