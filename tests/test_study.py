@@ -205,6 +205,18 @@ def test_the_docs_are_rebuilt_from_the_runs(study, tmp_path):
     assert (study / "comparison.md").read_text().startswith("# glx against the paper")
 
 
+def test_the_headline_waits_for_a_method_short_of_its_seeds():
+    from glx.study.beyond import headline
+
+    full, short = {0: 0.5, 1: 0.7, 2: 0.6}, {0: 0.4, 1: 0.2}
+    tables = {s: {ms: {"random": {k: 1.0 for k in full}, "mi": full,
+                       "opax": short if s == "reacher2" else full}
+                   for ms in ("one-step", "long-term")} for s in ("cartpole", "reacher2")}
+    lines = headline(tables)
+    assert [line.split(" | ")[0] for line in lines[2:]] == ["| random", "| mi"]
+    assert lines[3] == "| mi | **0.6** / **0.6** | **0.6** / **0.6** |"
+
+
 def test_before_after_counts_worse_dimensions_with_and_without_holm(tmp_path):
     """Six seeds of sepa worse after on every dimension: each two-sided p is 2 / 2^6 (below
     0.05), four of them (two dimensions, one-step and long-term); Holm over the eight tests

@@ -297,10 +297,14 @@ def system_part(results: Path, system: str) -> SystemPart:
 
 def headline(tables: dict[str, dict[str, dict[str, dict[int, float]]]]) -> list[str]:
     """The README's table: every method's mean one-step / long-term error ÷ random on each
-    system (the best of each column in bold)."""
+    system (the best of each column in bold), for the methods with all of the study's
+    seeds on every system (as many as the most any method has there): a method still
+    running on one of them waits, so that no row is a mean over fewer seeds."""
     systems = list(tables)
+    seeds = {s: max(len(v) for v in tables[s]["one-step"].values()) for s in systems}
     methods = [m for m in tables[systems[0]]["one-step"]
-               if all(m in tables[s]["one-step"] for s in systems)]
+               if all(len(tables[s][ms].get(m, {})) == seeds[s] for s in systems
+                      for ms in ("one-step", "long-term"))]
     mean = {(s, ms, m): statistics.fmean(tables[s][ms][m].values())
             for s in systems for ms in ("one-step", "long-term") for m in methods}
     best = {(s, ms): min(methods, key=lambda m: mean[(s, ms, m)])
