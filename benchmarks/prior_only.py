@@ -11,7 +11,9 @@ random actions' mean final RMSE per dimension over the task's complete runs, ave
 the dimensions), beside the mean final error ÷ random of every method in each of the
 task's run folders (``runs``, ``runs_delta``, ...). A method whose error is not below its
 prior's has learnt nothing the measure can see. (The leaderboard states the same per task
-from the areas, ``glx.study.leaderboard.task_prior``.)
+from the areas, ``glx.study.leaderboard.task_prior``.) The priors' RMSEs are those the
+board keeps in ``<results>/<task>/prior_mean.json`` (computed there first where it is
+missing or was computed for other evaluation settings).
 """
 
 from __future__ import annotations
@@ -20,14 +22,11 @@ import argparse
 import statistics
 from pathlib import Path
 
-from omegaconf import OmegaConf
-
-from glx.evaluation.prior import prior_rmse, run_evaluator
 from glx.methods.catalog import method_names
-from glx.outputs import CONFIG
-from glx.study.leaderboard import MEASURES
-from glx.study.runs import complete_runs, run_name
+from glx.study.leaderboard import MEASURES, task_prior_rmse
+from glx.study.runs import complete_runs
 from glx.study.stats import error_ratio, random_baseline
+from glx.study.suite import Task
 
 
 def final(runs: Path, method: str, family: str) -> dict[int, dict[str, float]]:
@@ -39,7 +38,7 @@ def final(runs: Path, method: str, family: str) -> dict[int, dict[str, float]]:
 def task_table(results: Path, task: str) -> list[str]:
     runs = results / task / "runs"
     first = next(iter(complete_runs(runs, "random")))
-    evaluator = run_evaluator(OmegaConf.load(runs / run_name("random", first) / CONFIG))
+    priors = task_prior_rmse(results, Task(task, (), ()), first)
     randoms = {f: final(runs, "random", f) for f in MEASURES.values()}
     base = {f: random_baseline(r) if r else None for f, r in randoms.items()}
 
@@ -49,7 +48,7 @@ def task_table(results: Path, task: str) -> list[str]:
 
     lines = [f"### {task}", "", "| prediction | seeds | " + " | ".join(MEASURES) + " |",
              "|---|---|" + "---|" * len(MEASURES)]
-    for prior, rmse in prior_rmse(evaluator).items():
+    for prior, rmse in priors.items():
         lines.append(f"| prior mean, {prior} | – | {cells(rmse)} |")
     for folder in sorted((results / task).glob("runs*")):
         setting = folder.name.partition("_")[2]

@@ -33,6 +33,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
+import yaml
+
 from glx.io import atomic_write
 
 if TYPE_CHECKING:
@@ -258,28 +260,38 @@ class RunDir:
 
     def config(self) -> dict[str, Any]:
         """The run's config as a plain dict: glx's own resolved copy, else Hydra's."""
-        from omegaconf import OmegaConf
+        if (self / CONFIG).is_file():
+            # glx's copy is resolved (``write_config``): plain YAML, which libyaml reads in
+            # 0.6 ms against OmegaConf's 11 (median of 30, one reacher3 config); OmegaConf
+            # had been 90 % of a board build over 1,800 runs. Both read each of the 2,490
+            # committed configs into the same dict.
+            return yaml.load((self / CONFIG).read_text(),
+                             Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader)) or {}
+        if (self / HYDRA_CONFIG).is_file():
+            from omegaconf import OmegaConf
 
-        for path in (self / CONFIG, self / HYDRA_CONFIG):
-            if path.is_file():
-                cfg = OmegaConf.load(path)
-                try:
-                    return OmegaConf.to_container(cfg, resolve=True)
-                except Exception:  # Hydra's copy may use resolvers only Hydra has
-                    return OmegaConf.to_container(cfg, resolve=False)
+            cfg = OmegaConf.load(self / HYDRA_CONFIG)
+            try:
+                return OmegaConf.to_container(cfg, resolve=True)
+            except Exception:  # Hydra's copy may use resolvers only Hydra has
+                return OmegaConf.to_container(cfg, resolve=False)
         return {}
 
     def n_iter(self) -> int:
         """Iterations the run's config asks for (0 if it has no config)."""
         return int(self.config().get("n_iter", 0))
 
-    def is_complete(self) -> bool:
-        """Whether ``metrics.jsonl`` holds the record of the last iteration asked for."""
+    def complete_records(self) -> list[Record] | None:
+        """The records of a complete run (``is_complete``), read once; ``None`` otherwise."""
         try:
             records = self.records()
         except ValueError:
-            return False
-        return reached_the_end(records, self.n_iter())
+            return None
+        return records if reached_the_end(records, self.n_iter()) else None
+
+    def is_complete(self) -> bool:
+        """Whether ``metrics.jsonl`` holds the record of the last iteration asked for."""
+        return self.complete_records() is not None
 
     def has_run(self) -> bool:
         """Whether the dir holds anything a run wrote (not only a refused launch's files)."""

@@ -317,11 +317,11 @@ def test_areas_are_over_the_same_samples_when_a_run_is_shorter(tmp_path):
     config.write_text(config.read_text().replace("n_iter: 2", "n_iter: 1"))
     suite = load_suite(SUITE, check=False)
     task = suite.task("pendulum")
-    res = lb.task_results(tmp_path / "runs", task, suite.entries)
+    res = lb.task_results(lb.task_runs(tmp_path / "runs", task, suite.entries))
     # one iteration left for sepa's seed 1: every curve of the task cut to one iteration
     assert {len(c) for r in res.values() for cs in r.curves.values() for c in cs.values()} == {1}
     assert res["random"].samples == [24]
-    full = lb.task_results(RUNS, task, suite.entries)
+    full = lb.task_results(lb.task_runs(RUNS, task, suite.entries))
     assert res["greedy"].area("one-step")[0] == full["greedy"].curves["one-step"][0][0]
 
 
@@ -365,6 +365,22 @@ def test_the_prior_levels_are_the_prior_means_errors_over_randoms_by_hand(board)
             for e in ("sepa", "greedy", "sepa+closed")] == [0.95, 0.87, 0.95, 1.32, 0.97, 1.33]
 
 
+def test_the_board_reads_each_entrys_runs_once(monkeypatch):
+    # the prior levels reuse the random runs the curves were divided by
+    calls = []
+
+    def counted(runs, method, seeds):
+        calls.append(method)
+        return complete(runs, method, seeds)
+
+    complete = lb.complete_runs
+    monkeypatch.setattr(lb, "complete_runs", counted)
+    suite = load_suite(SUITE, check=False)
+    built = lb.leaderboard(suite, RUNS)
+    assert built.prior and len(calls) == len(suite.tasks) * len(suite.entries)
+    assert calls.count(lb.BASELINE) == len(suite.tasks)
+
+
 def test_a_tasks_prior_is_computed_once_and_again_when_its_settings_change(tmp_path):
     import shutil
 
@@ -373,7 +389,8 @@ def test_a_tasks_prior_is_computed_once_and_again_when_its_settings_change(tmp_p
     committed = json.loads(path.read_text())
     path.unlink()
     task = load_suite(SUITE, check=False).task("double_integrator")
-    levels = lb.task_prior(tmp_path, task)
+    rnd = lb.task_runs(tmp_path, task, [lb.Entry.parse(lb.BASELINE)])[lb.BASELINE]
+    levels = lb.task_prior(tmp_path, task, rnd)
     written = json.loads(path.read_text())
     assert written["settings"] == committed["settings"]
     # the committed file may come from another CPU, whose float64 roundings of the same
@@ -385,11 +402,11 @@ def test_a_tasks_prior_is_computed_once_and_again_when_its_settings_change(tmp_p
     written["rmse"]["x′ = 0"]["onestep_rmse"] = {d: 1e9 for d in
                                                  written["rmse"]["x′ = 0"]["onestep_rmse"]}
     path.write_text(json.dumps(written))
-    assert lb.task_prior(tmp_path, task)["x′ = 0"]["one-step"] > 1e6
+    assert lb.task_prior(tmp_path, task, rnd)["x′ = 0"]["one-step"] > 1e6
     # ... and computed again where they differ
     written["settings"]["evaluation"]["n_onestep"] += 1
     path.write_text(json.dumps(written))
-    again = lb.task_prior(tmp_path, task)
+    again = lb.task_prior(tmp_path, task, rnd)
     assert all(again[p] == levels[p] for p in levels)  # the same CPU: the same numbers
 
 

@@ -184,6 +184,25 @@ def test_error_ratios_of_the_study_by_hand(study):
     assert sorted(complete_runs(runs_dir(study, "cartpole"), "glob")) == [0, 1, 2, 3, 4]
 
 
+def test_a_run_dirs_config_reads_as_omegaconf_reads_it_and_its_records_once(tmp_path):
+    # glx's copy is read by libyaml (fast): the values YAML 1.1 reads unlike OmegaConf
+    # (1e-06 without a dot, "yes", "null", "~") must come back as written
+    cfg = OmegaConf.create({"n_iter": 3, "noise": 1e-6, "big": 1e300, "inf": float("inf"),
+                            "words": ["yes", "no", "null", "~", "1e-6", "0x10", "3:00"],
+                            "none": None, "deep": {"list": [1, 2.5, True]}})
+    run = RunDir(tmp_path / "run")
+    (tmp_path / "run").mkdir()
+    run.write_config(cfg)
+    assert run.config() == OmegaConf.to_container(cfg) and run.n_iter() == 3
+    assert run.complete_records() is None  # no records yet
+    _write_run(tmp_path / "done", "sepa", 0, n_iter=2)
+    done = RunDir(tmp_path / "done")
+    assert [r.iteration for r in done.complete_records()] == [1, 2] and done.is_complete()
+    metrics = tmp_path / "done" / METRICS
+    metrics.write_text(metrics.read_text()[:-20])  # the last line cut short by a kill
+    assert done.complete_records() is None and not done.is_complete()
+
+
 def test_the_docs_are_rebuilt_from_the_runs(study, tmp_path):
     """comparison.md, the docs' blocks and the README's headline from the small study; the
     headline's numbers and one paired verdict checked by hand."""

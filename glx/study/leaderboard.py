@@ -99,11 +99,17 @@ def random_base(rnd: Mapping[int, Sequence]) -> dict[str, dict[str, float]]:
     return base
 
 
-def task_results(results: Path, task: Task, entries: Sequence[Entry]) -> dict[str, Result]:
-    """``{entry name: Result}`` of one task, for the entries that have complete runs; ``{}``
-    without complete random runs (the denominators)."""
-    runs = {e.name: complete_runs(e.runs(results, task), e.method, task.seeds)
+def task_runs(results: Path, task: Task, entries: Sequence[Entry]
+              ) -> dict[str, dict[int, list]]:
+    """``{entry name: {seed: records}}``: each entry's complete runs on ``task`` (read once
+    per board: ``task_results`` and ``task_prior`` both work from them)."""
+    return {e.name: complete_runs(e.runs(results, task), e.method, task.seeds)
             for e in entries}
+
+
+def task_results(runs: Mapping[str, Mapping[int, Sequence]]) -> dict[str, Result]:
+    """``{entry name: Result}`` of one task's runs (``task_runs``), for the entries that
+    have complete runs; ``{}`` without complete random runs (the denominators)."""
     rnd = runs.get(BASELINE) or {}
     if not rnd:
         return {}
@@ -162,11 +168,11 @@ def task_prior_rmse(results: Path, task: Task, seed: int) -> dict[str, dict[str,
     return json.loads(path.read_text())["rmse"]
 
 
-def task_prior(results: Path, task: Task) -> dict[str, dict[str, float]]:
+def task_prior(results: Path, task: Task, rnd: Mapping[int, Sequence]
+               ) -> dict[str, dict[str, float]]:
     """``{prior: {measure or score: error ÷ random}}`` of the two prior means on ``task``
-    (constant curves: each area is the error itself); ``{}`` without complete random
-    runs."""
-    rnd = complete_runs(Entry.parse(BASELINE).runs(results, task), BASELINE, task.seeds)
+    (constant curves: each area is the error itself), from its complete random runs
+    ``rnd`` (``{seed: records}``, the denominators); ``{}`` without them."""
     if not rnd:
         return {}
     base = random_base(rnd)
@@ -269,9 +275,13 @@ def leaderboard(suite: Suite, results: Path) -> Board:
     entries and tasks appear in their tasks' tables without a place. Every task with
     runs gets its prior means' levels (``task_prior``).
     """
-    per_task = {t.name: task_results(results, t, suite.entries) for t in suite.tasks}
-    board = Board(suite, per_task, {}, {}, {})
-    board.prior = {t.name: task_prior(results, t) for t in suite.tasks if per_task[t.name]}
+    per_task, prior = {}, {}
+    for t in suite.tasks:
+        runs = task_runs(results, t, suite.entries)
+        per_task[t.name] = task_results(runs)
+        if per_task[t.name]:
+            prior[t.name] = task_prior(results, t, runs[BASELINE])
+    board = Board(suite, per_task, {}, {}, {}, prior)
     names = [e.name for e in suite.entries]
     seeds = {t.name: len(t.seeds) for t in suite.tasks}
 

@@ -48,9 +48,9 @@ def complete_runs(runs: Path, method: str, seeds: Sequence[int] | None = None
                  for d in sorted(Path(runs).glob(f"{method}_seed*"))]
     out = {}
     for seed in seeds:
-        run = RunDir(Path(runs) / run_name(method, seed))
-        if run.is_complete():
-            out[seed] = run.records()
+        records = RunDir(Path(runs) / run_name(method, seed)).complete_records()
+        if records is not None:
+            out[seed] = records
     return out
 
 
