@@ -425,6 +425,7 @@ def test_the_tasks_where_a_score_sees_no_learning_are_named(board):
 
 def test_the_curves_draw_the_better_prior_in_every_panel(board, tmp_path, monkeypatch):
     import matplotlib.axes
+    import matplotlib.figure
 
     from glx.study.bench import curves_figure
 
@@ -436,7 +437,19 @@ def test_the_curves_draw_the_better_prior_in_every_panel(board, tmp_path, monkey
         return axhline(self, y, *args, **kwargs)
 
     monkeypatch.setattr(matplotlib.axes.Axes, "axhline", spy)
+    saved, savefig = [], matplotlib.figure.Figure.savefig
+
+    def keep(self, *args, **kwargs):
+        saved.append(self)
+        return savefig(self, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep)
     curves_figure(board, "pendulum", tmp_path)
+    # every panel's y labels plain numbers (none of matplotlib's 9×10⁻¹), and some shown
+    for ax in saved[0].axes:
+        major = [t.get_text() for t in ax.get_yticklabels() if t.get_text()]
+        assert major and all(float(t) > 0 for t in major), major
+        assert not any(t.get_text() for t in ax.get_yticklabels(minor=True))
     # one panel per measure, in MEASURES' order, each at the lower of the two priors
     levels = board.prior["pendulum"]
     assert drawn == [min(v[m] for v in levels.values()) for m in lb.MEASURES]

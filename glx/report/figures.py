@@ -105,6 +105,17 @@ def _curve(ax, groups: list[Group], tag: str, band: str, nonnegative: bool) -> l
     return centres
 
 
+def log_y(ax) -> None:
+    """A log y axis with 1-2-5 ticks labelled as plain numbers (0.5, not matplotlib's
+    5×10⁻¹ on an axis within a decade), the other minor ticks unlabelled."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    ax.set_yscale("log")
+    ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.yaxis.set_minor_formatter(NullFormatter())
+
+
 def _axes(ax, groups: list[Group], centres: list[float], log_ok: bool,
           mark: tuple[int, str] | None) -> bool:
     """Ticks from every group, the iteration axis on top, a log y axis where the
@@ -121,14 +132,8 @@ def _axes(ax, groups: list[Group], centres: list[float], log_ok: bool,
     log = log_ok and bool(positive) and len(positive) == len(centres) and \
         max(positive) > 10 * min(positive)
     if log:
-        from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-
-        ax.set_yscale("log")
+        log_y(ax)
         ax.set_ylim(bottom=min(positive) / 2)
-        # 1-2-5 ticks labelled as plain numbers, so an axis within a decade has labels too
-        ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
-        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.yaxis.set_minor_formatter(NullFormatter())
     if mark is not None and mark[0] in its.values():
         x = next(s for s, it in its.items() if it == mark[0])
         ax.axvline(x, color="0.4", ls=":", lw=1)

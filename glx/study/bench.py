@@ -184,7 +184,7 @@ def curves_figure(board: Board, task: str, out: Path) -> Path:
     """A task's curves: median and quartiles over seeds of each measure, every entry; the
     better prior mean's level (a model that has learnt nothing) as a black dash-dotted
     line, unless it lies above every curve's range."""
-    from glx.report.figures import pyplot_style
+    from glx.report.figures import log_y, pyplot_style
 
     plt, rc = pyplot_style()
     measures = [m for m in MEASURES if any(m in r.curves for r in board.results[task].values())]
@@ -205,7 +205,7 @@ def curves_figure(board: Board, task: str, out: Path) -> Path:
                 ax.plot(res.samples, mid, style, lw=1.1, color=cmap(i % 20), label=entry)
                 ax.fill_between(res.samples, lo, hi, color=cmap(i % 20), alpha=0.08, lw=0)
             ax.axhline(1.0, color="0.5", lw=0.6, ls=":")
-            ax.set_yscale("log")  # ratios from several times random's final to a tenth
+            log_y(ax)  # ratios from several times random's final to a tenth
             floor = [v[measure] for v in board.prior.get(task, {}).values() if measure in v]
             if floor:  # shown below the curves (where it tells most), left off far above
                 low, high = ax.get_ylim()
