@@ -13,9 +13,16 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_pyproject_lists_every_package():
     tool = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
-    found = {".".join(p.parent.relative_to(ROOT).parts)
-             for p in (ROOT / "glx").rglob("__init__.py")}
-    assert set(tool["packages"]) == found | {"glx.conf"}
+    # every folder that ships: the code's packages and the folders of data files beneath
+    # them (setuptools warns of, and may leave out, a folder Python could import that is
+    # not listed)
+    folders = [d for d in (ROOT / "glx").rglob("*") if d.is_dir()]
+    code = {".".join(d.relative_to(ROOT).parts) for d in folders if (d / "__init__.py").is_file()}
+    data = {".".join(d.relative_to(ROOT).parts) for d in folders
+            if not (d / "__init__.py").is_file() and d.name != "__pycache__"}
+    data |= {".".join(("glx", *d.relative_to(ROOT).parts)) for d in (ROOT / "conf").rglob("*")
+             if d.is_dir() and d.name != "__pycache__"}
+    assert set(tool["packages"]) == {"glx"} | code | data | {"glx.conf"}
     assert tool["package-dir"] == {"glx.conf": "conf"}
     assert (ROOT / "conf" / "__init__.py").is_file()
 
