@@ -23,9 +23,9 @@ import statistics
 from pathlib import Path
 
 from glx.methods.catalog import method_names
-from glx.study.leaderboard import MEASURES, task_prior_rmse
+from glx.study.leaderboard import MEASURES, random_base, task_prior_rmse
 from glx.study.runs import complete_runs
-from glx.study.stats import error_ratio, random_baseline
+from glx.study.stats import error_ratio
 from glx.study.suite import Task
 
 
@@ -39,11 +39,11 @@ def task_table(results: Path, task: str) -> list[str]:
     runs = results / task / "runs"
     first = next(iter(complete_runs(runs, "random")))
     priors = task_prior_rmse(results, Task(task, (), ()), first)
-    randoms = {f: final(runs, "random", f) for f in MEASURES.values()}
-    base = {f: random_baseline(r) if r else None for f, r in randoms.items()}
+    # the board's denominators: per record family, random's mean final RMSE per dimension
+    base = {MEASURES[m]: b for m, b in random_base(complete_runs(runs, "random")).items()}
 
     def cells(rmse: dict[str, dict[str, float]]) -> str:
-        return " | ".join(f"{error_ratio(rmse[f], base[f]):.3g}" if rmse.get(f) and base[f]
+        return " | ".join(f"{error_ratio(rmse[f], base[f]):.3g}" if rmse.get(f) and f in base
                           else "–" for f in MEASURES.values())
 
     lines = [f"### {task}", "", "| prediction | seeds | " + " | ".join(MEASURES) + " |",
