@@ -37,10 +37,11 @@ def final(runs: Path, method: str, family: str) -> dict[int, dict[str, float]]:
 
 def task_table(results: Path, task: str) -> list[str]:
     runs = results / task / "runs"
-    first = next(iter(complete_runs(runs, "random")))
-    priors = task_prior_rmse(results, Task(task, (), ()), first)
+    rnd = complete_runs(runs, "random")
+    # the task by its name alone: that is all the kept priors' file is found by
+    priors = task_prior_rmse(results, Task(task, (), ()), next(iter(rnd)))
     # the board's denominators: per record family, random's mean final RMSE per dimension
-    base = {MEASURES[m]: b for m, b in random_base(complete_runs(runs, "random")).items()}
+    base = {MEASURES[m]: b for m, b in random_base(rnd).items()}
 
     def cells(rmse: dict[str, dict[str, float]]) -> str:
         return " | ".join(f"{error_ratio(rmse[f], base[f]):.3g}" if rmse.get(f) and f in base

@@ -261,10 +261,11 @@ class RunDir:
     def config(self) -> dict[str, Any]:
         """The run's config as a plain dict: glx's own resolved copy, else Hydra's."""
         if (self / CONFIG).is_file():
-            # glx's copy is resolved (``write_config``): plain YAML, which libyaml reads in
+            # glx's copy is resolved plain YAML as ``write_config`` writes it (OmegaConf
+            # quotes every string YAML 1.1 would read otherwise), which libyaml reads in
             # 0.6 ms against OmegaConf's 11 (median of 30, one reacher3 config); OmegaConf
-            # had been 90 % of a board build over 1,800 runs. Both read each of the 2,490
-            # committed configs into the same dict.
+            # had been 90 % of a board build over 1,800 runs (docs/performance.md). Both
+            # read each of the 2,490 committed configs into the same dict.
             return yaml.load((self / CONFIG).read_text(),
                              Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader)) or {}
         if (self / HYDRA_CONFIG).is_file():

@@ -16,13 +16,13 @@ def test_pyproject_lists_every_package():
     # every folder that ships: the code's packages and the folders of data files beneath
     # them (setuptools warns of, and may leave out, a folder Python could import that is
     # not listed)
-    folders = [d for d in (ROOT / "glx").rglob("*") if d.is_dir()]
-    code = {".".join(d.relative_to(ROOT).parts) for d in folders if (d / "__init__.py").is_file()}
-    data = {".".join(d.relative_to(ROOT).parts) for d in folders
-            if not (d / "__init__.py").is_file() and d.name != "__pycache__"}
-    data |= {".".join(("glx", *d.relative_to(ROOT).parts)) for d in (ROOT / "conf").rglob("*")
-             if d.is_dir() and d.name != "__pycache__"}
-    assert set(tool["packages"]) == {"glx"} | code | data | {"glx.conf"}
+    def folders(top: Path) -> list[Path]:  # not caches or hidden ones (.ipynb_checkpoints)
+        return [d for d in top.rglob("*") if d.is_dir() and d.name != "__pycache__"
+                and not any(p.startswith(".") for p in d.relative_to(ROOT).parts)]
+
+    shipped = {".".join(d.relative_to(ROOT).parts) for d in [ROOT / "glx", *folders(ROOT / "glx")]}
+    shipped |= {".".join(("glx", *d.relative_to(ROOT).parts)) for d in folders(ROOT / "conf")}
+    assert set(tool["packages"]) == shipped | {"glx.conf"}
     assert tool["package-dir"] == {"glx.conf": "conf"}
     assert (ROOT / "conf" / "__init__.py").is_file()
 

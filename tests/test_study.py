@@ -185,10 +185,11 @@ def test_error_ratios_of_the_study_by_hand(study):
 
 
 def test_a_run_dirs_config_reads_as_omegaconf_reads_it_and_its_records_once(tmp_path):
-    # glx's copy is read by libyaml (fast): the values YAML 1.1 reads unlike OmegaConf
-    # (1e-06 without a dot, "yes", "null", "~") must come back as written
+    # glx's copy is read by libyaml (fast): strings YAML 1.1 reads as other types ("yes",
+    # "null", "~", "1e-6", a date) and OmegaConf's own ("???") must come back as written
     cfg = OmegaConf.create({"n_iter": 3, "noise": 1e-6, "big": 1e300, "inf": float("inf"),
-                            "words": ["yes", "no", "null", "~", "1e-6", "0x10", "3:00"],
+                            "words": ["yes", "no", "null", "~", "1e-6", "0x10", "3:00",
+                                      "2024-01-01", "???"],
                             "none": None, "deep": {"list": [1, 2.5, True]}})
     run = RunDir(tmp_path / "run")
     (tmp_path / "run").mkdir()

@@ -47,7 +47,7 @@ from omegaconf import OmegaConf
 
 from glx.config import evaluation_settings
 from glx.methods.catalog import field_methods
-from glx.outputs import CONFIG
+from glx.outputs import CONFIG, Record
 from glx.study.runs import complete_runs
 from glx.study.stats import ALPHA, error_ratio, holm, paired, random_baseline
 from glx.study.suite import BASELINE, Entry, Suite, Task
@@ -100,7 +100,7 @@ def random_base(rnd: Mapping[int, Sequence]) -> dict[str, dict[str, float]]:
 
 
 def task_runs(results: Path, task: Task, entries: Sequence[Entry]
-              ) -> dict[str, dict[int, list]]:
+              ) -> dict[str, dict[int, list[Record]]]:
     """``{entry name: {seed: records}}``: each entry's complete runs on ``task`` (read once
     per board: ``task_results`` and ``task_prior`` both work from them)."""
     return {e.name: complete_runs(e.runs(results, task), e.method, task.seeds)
