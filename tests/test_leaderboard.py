@@ -16,7 +16,7 @@ from glx.methods.catalog import field_methods, paper_methods
 from glx.study import leaderboard as lb
 from glx.study import sweep
 from glx.study.__main__ import main as study_main
-from glx.study.bench import blind_tasks, prior_line, still_to_run
+from glx.study.bench import blind_tasks, duration, prior_line, still_to_run
 from glx.study.runs import SETTINGS
 from glx.study.stats import holm
 from glx.study.suite import Entry, load_suite
@@ -258,9 +258,11 @@ def test_an_entry_short_of_its_tasks_seeds_is_not_ranked(tmp_path, board):
     assert cut.results["pendulum"]["greedy"].seeds == [0, 1]  # in its table, two seeds
     assert "greedy" not in cut.rank["score"]
     assert cut.ranked["score"] == board.ranked["score"]
+    # greedy's two finished runs took under a second each: the one seed to go likewise
     assert still_to_run(cut, "pendulum") == (
-        "Still to run: greedy (2 of 3) (`python -m glx.study bench --suite suite --tasks "
-        "pendulum` continues them).")
+        "Still to run: greedy (2 of 3, under a minute); under a minute of in-loop time one "
+        "run at a time, by the median of each entry's finished runs (`python -m glx.study "
+        "bench --suite suite --tasks pendulum` continues them).")
     assert still_to_run(cut, "double_integrator") == still_to_run(board, "pendulum") == ""
 
 
@@ -290,6 +292,27 @@ def test_against_field_counts_tasks_by_hand_and_leaves_the_fields_variants_out()
     # sepa's mean below greedy's on 2 of 3 tasks, each with p = 1/64 < 0.05; greedy+closed
     # is the field's own variant, random the baseline: neither is asked
     assert lb.against_field(board) == {"sepa": (2, 2, 3)}
+
+
+def test_the_time_left_is_each_entrys_median_run_times_its_seeds_to_go():
+    from glx.study.suite import Suite, Task
+
+    def result(seconds):
+        return lb.Result(samples=[1], seconds=dict(enumerate(seconds)))
+
+    suite = Suite("default", (Task("a", (), tuple(range(5))),),
+                  tuple(Entry.parse(n) for n in ("random", "sepa", "opax", "imspe")),
+                  OmegaConf.create({}))
+    # sepa: 3 of 5 seeds, median 1200 s (mean 1600) -> 2 x 1200 = 40 min; opax: 1 of 5,
+    # 1 h -> 4 h; imspe: none finished, no estimate; random: all five, not named
+    results = {"a": {"random": result([1.0] * 5), "sepa": result([600, 1200, 3000]),
+                     "opax": result([3600])}}
+    board = lb.Board(suite, results, {}, {}, {})
+    assert still_to_run(board, "a") == (
+        "Still to run: sepa (3 of 5, about 40 min), opax (1 of 5, about 4.0 h), imspe (0 of "
+        "5); about 4.7 h of in-loop time one run at a time, by the median of each entry's "
+        "finished runs (`python -m glx.study bench --tasks a` continues them).")
+    assert duration(59.9) == "under a minute" and duration(5399) == "about 90 min"
 
 
 def test_every_entry_is_built_for_its_task_before_any_run(monkeypatch):

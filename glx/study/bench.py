@@ -102,18 +102,38 @@ def blind_tasks(board: Board, share: float = 0.2) -> str:
             + ": there the ranks order how far each model falls short of it.")
 
 
+def duration(seconds: float) -> str:
+    """``seconds`` in words, roughly: 'under a minute', 'about 44 min', 'about 2.3 h'."""
+    if seconds < 60:
+        return "under a minute"
+    return f"about {seconds / 60:.0f} min" if seconds < 5400 else f"about {seconds / 3600:.1f} h"
+
+
 def still_to_run(board: Board, task: str) -> str:
-    """The sentence naming a task's entries short of its seeds, with the seeds they have
+    """The sentence naming a task's entries short of its seeds, with the seeds they have,
+    the time left by their finished runs (the median in-loop seconds of an entry's runs
+    here × its seeds to go, one run at a time; none for an entry without a finished run)
     and the command that continues them; '' where every entry has them all."""
     seeds = len(board.suite.task(task).seeds)
-    have = {e.name: len(board.results[task][e.name].seeds) if e.name in board.results[task]
-            else 0 for e in board.suite.entries}
-    short = [f"{e} ({n} of {seeds})" for e, n in have.items() if n < seeds]
+    short, total = [], 0.0
+    for e in board.suite.entries:
+        res = board.results[task].get(e.name)
+        have = len(res.seeds) if res else 0
+        if have >= seeds:
+            continue
+        if res and res.seconds:
+            left = statistics.median(res.seconds.values()) * (seeds - have)
+            total += left
+            short.append(f"{e.name} ({have} of {seeds}, {duration(left)})")
+        else:
+            short.append(f"{e.name} ({have} of {seeds})")
     if not short:
         return ""
     suite = "" if board.suite.name == "default" else f" --suite {board.suite.name}"
-    return (f"Still to run: {', '.join(short)} (`python -m glx.study bench{suite} --tasks "
-            f"{task}` continues them).")
+    time = (f"; {duration(total)} of in-loop time one run at a time, by the "
+            "median of each entry's finished runs" if total else "")
+    return (f"Still to run: {', '.join(short)}{time} (`python -m glx.study bench{suite} "
+            f"--tasks {task}` continues them).")
 
 
 def rank_table(board: Board) -> list[str]:
