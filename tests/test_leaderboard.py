@@ -260,9 +260,9 @@ def test_an_entry_short_of_its_tasks_seeds_is_not_ranked(tmp_path, board):
     assert cut.ranked["score"] == board.ranked["score"]
     # greedy's two finished runs took under a second each: the one seed to go likewise
     assert still_to_run(cut, "pendulum") == (
-        "Still to run: greedy (2 of 3, under a minute); under a minute of in-loop time one "
-        "run at a time, by the median of each entry's finished runs (`python -m glx.study "
-        "bench --suite suite --tasks pendulum` continues them).")
+        "Still to run: greedy (2 of 3, under a minute) (`python -m glx.study bench --suite "
+        "suite --tasks pendulum` continues them); under a minute of in-loop time one run at "
+        "a time, by the median of each entry's finished runs here.")
     assert still_to_run(cut, "double_integrator") == still_to_run(board, "pendulum") == ""
 
 
@@ -310,9 +310,13 @@ def test_the_time_left_is_each_entrys_median_run_times_its_seeds_to_go():
     board = lb.Board(suite, results, {}, {}, {})
     assert still_to_run(board, "a") == (
         "Still to run: sepa (3 of 5, about 40 min), opax (1 of 5, about 4.0 h), imspe (0 of "
-        "5); about 4.7 h of in-loop time one run at a time, by the median of each entry's "
-        "finished runs (`python -m glx.study bench --tasks a` continues them).")
+        "5) (`python -m glx.study bench --tasks a` continues them); at least 4.7 h of "
+        "in-loop time one run at a time, by the median of each entry's finished runs here, "
+        "1 without one not counted.")
+    results["a"]["imspe"] = result([60.0] * 5)  # every entry with a finished run: about
+    assert "; about 4.7 h of in-loop" in still_to_run(board, "a")
     assert duration(59.9) == "under a minute" and duration(5399) == "about 90 min"
+    assert duration(30, "at least") == "at least a few seconds"
 
 
 def test_every_entry_is_built_for_its_task_before_any_run(monkeypatch):

@@ -102,20 +102,23 @@ def blind_tasks(board: Board, share: float = 0.2) -> str:
             + ": there the ranks order how far each model falls short of it.")
 
 
-def duration(seconds: float) -> str:
-    """``seconds`` in words, roughly: 'under a minute', 'about 44 min', 'about 2.3 h'."""
+def duration(seconds: float, about: str = "about") -> str:
+    """``seconds`` in words, roughly: 'under a minute', 'about 44 min', 'about 2.3 h'
+    (``about``: the word before the amount, e.g. 'at least')."""
     if seconds < 60:
-        return "under a minute"
-    return f"about {seconds / 60:.0f} min" if seconds < 5400 else f"about {seconds / 3600:.1f} h"
+        return "under a minute" if about == "about" else f"{about} a few seconds"
+    amount = f"{seconds / 60:.0f} min" if seconds < 5400 else f"{seconds / 3600:.1f} h"
+    return f"{about} {amount}"
 
 
 def still_to_run(board: Board, task: str) -> str:
     """The sentence naming a task's entries short of its seeds, with the seeds they have,
     the time left by their finished runs (the median in-loop seconds of an entry's runs
-    here × its seeds to go, one run at a time; none for an entry without a finished run)
-    and the command that continues them; '' where every entry has them all."""
+    here × its seeds to go, one run at a time; none for an entry without a finished run,
+    so that the total is then a lower bound) and the command that continues them; ''
+    where every entry has them all."""
     seeds = len(board.suite.task(task).seeds)
-    short, total = [], 0.0
+    short, total, unknown = [], 0.0, 0
     for e in board.suite.entries:
         res = board.results[task].get(e.name)
         have = len(res.seeds) if res else 0
@@ -127,13 +130,17 @@ def still_to_run(board: Board, task: str) -> str:
             short.append(f"{e.name} ({have} of {seeds}, {duration(left)})")
         else:
             short.append(f"{e.name} ({have} of {seeds})")
+            unknown += 1
     if not short:
         return ""
     suite = "" if board.suite.name == "default" else f" --suite {board.suite.name}"
-    time = (f"; {duration(total)} of in-loop time one run at a time, by the "
-            "median of each entry's finished runs" if total else "")
-    return (f"Still to run: {', '.join(short)}{time} (`python -m glx.study bench{suite} "
-            f"--tasks {task}` continues them).")
+    time = ""
+    if total:
+        time = (f"; {duration(total, 'at least' if unknown else 'about')} of in-loop time "
+                "one run at a time, by the median of each entry's finished runs here")
+        time += f", {unknown} without one not counted" if unknown else ""
+    return (f"Still to run: {', '.join(short)} (`python -m glx.study bench{suite} --tasks "
+            f"{task}` continues them){time}.")
 
 
 def rank_table(board: Board) -> list[str]:
