@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from glx.outputs import RunDir
+from glx.outputs import RunDir, reached_the_end
 from glx.report.figures import FigureOptions, pyplot_style, save
 from glx.study.blocks import write_block
 
@@ -58,7 +58,7 @@ def table(runs: list[RunDir]) -> list[str]:
             "score | final long-term score | peak RSS MB |", "|---|---|---|---|---|---|---|---|"]
     for run in runs:
         r = run.records()
-        done = str(r[-1].iteration) if run.is_complete() else \
+        done = str(r[-1].iteration) if reached_the_end(r, run.n_iter()) else \
             f"{r[-1].iteration} of {run.n_iter()} (stopped)"
         rows.append(f"| {_label(run)} | {done} | {r[-1].n_samples} | "
                     f"{sum(x.in_loop_seconds for x in r) / 60:.1f} | "

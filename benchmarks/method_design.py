@@ -71,8 +71,8 @@ def run_variant(out: Path, system: str, name: str, seeds: list[int]) -> None:
 def finals(out: Path, system: str, name: str, seeds: list[int], family: str
            ) -> dict[int, dict[str, float]]:
     """``{seed: final record's family}`` of a variant's complete runs."""
-    runs = {s: RunDir(out / system / f"{name}_seed{s}") for s in seeds}
-    return {s: getattr(r.records()[-1], family) for s, r in runs.items() if r.is_complete()}
+    runs = {s: RunDir(out / system / f"{name}_seed{s}").complete_records() for s in seeds}
+    return {s: getattr(r[-1], family) for s, r in runs.items() if r is not None}
 
 
 def variant_scores(out: Path, system: str, seeds: list[int], family: str,

@@ -20,18 +20,21 @@ from __future__ import annotations
 
 import argparse
 import statistics
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from glx.methods.catalog import method_names
+from glx.outputs import Record
 from glx.study.leaderboard import MEASURES, random_base, task_prior_rmse
 from glx.study.runs import complete_runs
 from glx.study.stats import error_ratio
 from glx.study.suite import Task
 
 
-def final(runs: Path, method: str, family: str) -> dict[int, dict[str, float]]:
-    """``{seed: final RMSE per dimension}`` of the complete runs that record ``family``."""
-    out = {s: getattr(r[-1], family) for s, r in complete_runs(runs, method).items()}
+def final(runs: Mapping[int, Sequence[Record]], family: str) -> dict[int, dict[str, float]]:
+    """``{seed: final RMSE per dimension}`` of the complete runs (``complete_runs``) that
+    record ``family``."""
+    out = {s: getattr(r[-1], family) for s, r in runs.items()}
     return {s: v for s, v in out.items() if v}
 
 
@@ -54,7 +57,8 @@ def task_table(results: Path, task: str) -> list[str]:
     for folder in sorted((results / task).glob("runs*")):
         setting = folder.name.partition("_")[2]
         for method in method_names():
-            per = {f: final(folder, method, f) for f in MEASURES.values()}
+            done = complete_runs(folder, method)  # read once for every measure
+            per = {f: final(done, f) for f in MEASURES.values()}
             if not per["onestep_rmse"]:
                 continue
             mean = {f: {d: statistics.fmean(v[d] for v in seeds.values())
