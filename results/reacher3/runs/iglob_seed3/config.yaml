@@ -41,11 +41,16 @@ method:
     lm_restarts: 8
     lm_maxiter: 100
     lm_ftol: 1.0e-10
+    ms_maxiter: 20
+    ms_ftol: 1.0e-10
+    ms_dtol: 1.0e-08
+  rollout_length: 61
   M: 51
   T: 10
   Q: 1.0
   R: 0.01
   Q_T: 10.0
+  noise_floor: 0.0
 planner:
   _target_: glx.planning.LbfgsbPlanner
   restarts: 8
@@ -57,6 +62,9 @@ planner:
   lm_restarts: 8
   lm_maxiter: 100
   lm_ftol: 1.0e-10
+  ms_maxiter: 20
+  ms_ftol: 1.0e-10
+  ms_dtol: 1.0e-08
 evaluation:
   n_onestep: 5000
   longterm_steps: 20
@@ -65,6 +73,11 @@ evaluation:
   starts_per_trajectory: 10
   seed: 2022
   mape_eps: 1.0e-06
+  reachable_n: 1000
+  reachable_rollouts: 192
+  reachable_seed: 2024
+execution:
+  replan_every: null
 seed: 3
 n_iter: 7
 rollout_length: 61

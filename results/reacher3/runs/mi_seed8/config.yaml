@@ -41,10 +41,15 @@ method:
     lm_restarts: 8
     lm_maxiter: 100
     lm_ftol: 1.0e-10
-  T: 61
+    ms_maxiter: 20
+    ms_ftol: 1.0e-10
+    ms_dtol: 1.0e-08
+  rollout_length: 61
   M: 0
+  T: 61
   n_reference: 256
   reference_seed: 4242
+  noise_floor: 0.0
 planner:
   _target_: glx.planning.LbfgsbPlanner
   restarts: 8
@@ -56,6 +61,9 @@ planner:
   lm_restarts: 8
   lm_maxiter: 100
   lm_ftol: 1.0e-10
+  ms_maxiter: 20
+  ms_ftol: 1.0e-10
+  ms_dtol: 1.0e-08
 evaluation:
   n_onestep: 5000
   longterm_steps: 20
@@ -64,6 +72,11 @@ evaluation:
   starts_per_trajectory: 10
   seed: 2022
   mape_eps: 1.0e-06
+  reachable_n: 1000
+  reachable_rollouts: 192
+  reachable_seed: 2024
+execution:
+  replan_every: null
 seed: 8
 n_iter: 7
 rollout_length: 61

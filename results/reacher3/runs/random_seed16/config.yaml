@@ -42,6 +42,9 @@ planner:
   lm_restarts: 8
   lm_maxiter: 100
   lm_ftol: 1.0e-10
+  ms_maxiter: 20
+  ms_ftol: 1.0e-10
+  ms_dtol: 1.0e-08
 evaluation:
   n_onestep: 5000
   longterm_steps: 20
@@ -50,6 +53,11 @@ evaluation:
   starts_per_trajectory: 10
   seed: 2022
   mape_eps: 1.0e-06
+  reachable_n: 1000
+  reachable_rollouts: 192
+  reachable_seed: 2024
+execution:
+  replan_every: null
 seed: 16
 n_iter: 7
 rollout_length: 61
