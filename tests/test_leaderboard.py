@@ -16,7 +16,7 @@ from glx.methods.catalog import field_methods, paper_methods
 from glx.study import leaderboard as lb
 from glx.study import sweep
 from glx.study.__main__ import main as study_main
-from glx.study.bench import blind_tasks, duration, prior_line, still_to_run
+from glx.study.bench import blind_tasks, duration, prior_line, still_to_run, task_table
 from glx.study.runs import SETTINGS
 from glx.study.stats import holm
 from glx.study.suite import Entry, load_suite
@@ -67,6 +67,20 @@ def test_the_ranks_of_one_task_and_a_mean_rank_by_hand(board):
             for t in ("double_integrator", "pendulum")]
     assert board.rank["score"]["greedy"] == pytest.approx(statistics.fmean(mine))
     assert board.order()[-1] == "random"  # every method beats random on both tasks here
+
+
+def test_the_nlpd_columns_are_medians_over_seeds_by_hand(board):
+    # pendulum's sepa+closed: one seed's NLPD (2.73) is far from the other two (3.27, 3.35),
+    # so the mean over seeds (3.12) and the median (3.27) differ in the table's 3 digits
+    table = task_table(board, "pendulum")
+    rows = {row.split(" | ")[0].strip("| "): row.split(" | ") for row in table}
+    header = rows["entry"]
+    for entry in ("sepa+closed", "sepa", "random"):
+        for column, family in (("NLPD", "onestep_nlpd"),
+                               ("reachable NLPD", "reachable_onestep_nlpd")):
+            finals = [_records("pendulum", entry, seed)[-1][family] for seed in (0, 1, 2)]
+            by_hand = statistics.median(sum(f.values()) / len(f) for f in finals)
+            assert rows[entry][header.index(column)] == f"{by_hand:.3g}", (entry, column)
 
 
 def test_ranks_share_places_on_ties():

@@ -52,8 +52,8 @@ def task_table(board: Board, task: str) -> list[str]:
                     f"{_fmt(_mean(res.area('reachable one-step')))} | "
                     f"{_fmt(_mean(res.area('reachable long-term')))} | "
                     f"{ranked(entry, 'reachable')} | "
-                    f"{_fmt(_mean(res.nlpd.get('nlpd', {})))} | "
-                    f"{_fmt(_mean(res.nlpd.get('reachable nlpd', {})))} | "
+                    f"{_fmt(_median(res.nlpd.get('nlpd', {})))} | "
+                    f"{_fmt(_median(res.nlpd.get('reachable nlpd', {})))} | "
                     f"{_fmt(_median(res.seconds))} |")
     return rows
 
@@ -305,7 +305,9 @@ def board_lines(board: Board, figures: Path | None, link: str = "") -> list[str]
               "Areas: the mean over iterations of error ÷ random's final (1 = random "
               "actions' final error throughout); score = the mean of the one-step and "
               "long-term areas, reachable score the same on visited states; NLPD: final "
-              "one-step, mean over dimensions (nats); s per run: median in-loop seconds. "
+              "one-step, mean over dimensions (nats), median over seeds (one seed whose "
+              "model is sure where it is wrong can reach 1e21 and would swamp a mean); "
+              "s per run: median in-loop seconds. "
               "In the curves, the black dash-dotted line is the better prior mean's level "
               "(a model that has learnt nothing), left off where it lies above them all.",
               ""]
