@@ -14,7 +14,10 @@ Four experiments, each through ``python -m glx.study run`` (resumable) into ``DI
    worse than each of the paper's methods with the same model: a reference set of 1024
    points instead of 256 (too coarse for the delta outputs?), 800 L-BFGS-B iterations
    instead of 200 (restarts that stop early?), a reference set drawn per run seed
-   instead of the fixed one (one unlucky set?); against the study's ``runs_delta``.
+   instead of the fixed one (one unlucky set?); and the limit of a reference set that
+   pins the GP down: once ``f(Z_R)`` determines ``f`` along the rollout,
+   ``I(y_tau; f(Z_R))`` is the rollout's joint information ``I(y_tau; f)``, Info's
+   ``method.objective=logdet`` (``info_logdet``); against the study's ``runs_delta``.
 3. **The objectives' settings** on seeds of their own (500-509; cart-pole and 3-link
    reacher): a planning noise floor (``method.noise_floor=0.01``) for info, mi and reach;
    mi's reference set per run seed; imspe's fixed (4242) and redrawn each iteration
@@ -54,6 +57,7 @@ RUNS = {
     "mi_r1024": (("cartpole",), "0-19", ("mi",), "delta", ("method.n_reference=1024",)),
     "mi_maxiter800": (("cartpole",), "0-19", ("mi",), "delta", ("planner.maxiter=800",)),
     "mi_seeded": (("cartpole",), "0-19", ("mi",), "delta", ("method.reference_seed=${seed}",)),
+    "info_logdet": (("cartpole",), "0-19", ("info",), "delta", ("method.objective=logdet",)),
     "settings_base": (("cartpole", "reacher3"), "500-509", ("random", "info", "mi", "reach",
                                                             "imspe"), None, ()),
     "settings_floor": (("cartpole", "reacher3"), "500-509", ("info", "mi", "reach"), None,
@@ -178,8 +182,9 @@ def mi_delta_section(out: Path, base: dict[str, dict[str, float]]) -> list[str]:
     rows: list[tuple] = []
     study_mi = ratios(delta, "mi", base)
     paper = {p: ratios(delta, p, base) for p in PAPER}
-    for name in ("mi_r1024", "mi_maxiter800", "mi_seeded"):
-        mine = ratios(runs_dir(out / name, "cartpole", "delta"), "mi", base)
+    for name, method in (("mi_r1024", "mi"), ("mi_maxiter800", "mi"), ("mi_seeded", "mi"),
+                         ("info_logdet", "info")):
+        mine = ratios(runs_dir(out / name, "cartpole", "delta"), method, base)
         versus(rows, name, mine, study_mi, "mi (study)")
         for p in PAPER:
             versus(rows, name, mine, paper[p], p)
