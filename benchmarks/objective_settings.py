@@ -26,6 +26,10 @@ Four experiments, each through ``python -m glx.study run`` (resumable) into ``DI
 4. **OPAX without its hallucinated controls** on the cart-pole (seeds 0-19,
    ``method.beta=0``), against the study's OPAX and Info: is the hallucination what puts
    OPAX behind Info?
+5. **``mi`` against its limit with the default targets** (``info_logdet_next``: Info's
+   ``method.objective=logdet`` on the cart-pole and the 3-link reacher, seeds 0-19),
+   against the study's ``mi`` and the paper's four: does ``mi``'s reference set add
+   anything to the rollout's joint information where it wins (the 3-link reacher)?
 
 Every number is the study's error ÷ random (``glx.study.stats``: final RMSE per dimension
 over the default model's random runs, averaged), and every comparison a one-sided paired
@@ -58,6 +62,8 @@ RUNS = {
     "mi_maxiter800": (("cartpole",), "0-19", ("mi",), "delta", ("planner.maxiter=800",)),
     "mi_seeded": (("cartpole",), "0-19", ("mi",), "delta", ("method.reference_seed=${seed}",)),
     "info_logdet": (("cartpole",), "0-19", ("info",), "delta", ("method.objective=logdet",)),
+    "info_logdet_next": (("cartpole", "reacher3"), "0-19", ("info",), None,
+                         ("method.objective=logdet",)),
     "settings_base": (("cartpole", "reacher3"), "500-509", ("random", "info", "mi", "reach",
                                                             "imspe"), None, ()),
     "settings_floor": (("cartpole", "reacher3"), "500-509", ("info", "mi", "reach"), None,
@@ -236,6 +242,31 @@ def opax_section(out: Path, base: dict[str, dict[str, float]]) -> list[str]:
             "the hallucinated controls left as idle variables.", "", *table(rows), ""]
 
 
+def limit_section(out: Path) -> list[str]:
+    """``mi`` against its dense-reference limit (Info's joint information, ``logdet``)
+    with the default targets, per system on its own random scale, and the limit against
+    the paper's four."""
+    lines: list[str] = []
+    for system in RUNS["info_logdet_next"][0]:
+        study = runs_dir(RESULTS, system)
+        base = baseline(study)
+        mine = ratios(runs_dir(out / "info_logdet_next", system), "info", base) if base else {}
+        if not any(mine.values()):
+            continue
+        rows: list[tuple] = []
+        versus(rows, "info_logdet", mine, ratios(study, "mi", base), "mi (study)")
+        for p in PAPER:
+            versus(rows, "info_logdet", mine, ratios(study, p, base), p)
+        lines += [f"### {system}", "", *table(rows), ""]
+    if not lines:
+        return []
+    return ["## 5. `mi` against its limit, the rollout's joint information", "",
+            "Seeds 0-19, default targets: `method=info method.objective=logdet` is what "
+            "`mi` maximises once its reference set pins the GP down along the rollout "
+            "(`benchmarks/results/reference_coverage.md` measures how far 256 points are "
+            "from that).", "", *lines]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=Path, required=True)
@@ -266,7 +297,7 @@ def main() -> None:
     lines = ["# Closed-loop intervals, mi with delta targets, the objectives' settings", "",
              f"`python benchmarks/objective_settings.py --runs {args.runs}` (two runs at a time "
              "on this 2-core machine).", "", *intro, "", *first, *settings_section(args.runs),
-             *opax]
+             *opax, *limit_section(args.runs)]
     args.results.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

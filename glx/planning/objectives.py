@@ -140,7 +140,10 @@ def mutual_information(model: DynamicsModel, f0: Tensor, actions: Tensor,
     - log det(Sigma_j(tau, tau) - Sigma_j(tau, R) Sigma_j(R, R)^-1 Sigma_j(R, tau)
     + s2_n,j I)]`` over the mean rollout's inputs ``tau`` (steps ``start`` on), with
     ``Sigma_j`` the posterior covariances under the current fit (Krause, Singh &
-    Guestrin 2008; Capone et al. 2020).
+    Guestrin 2008; Capone et al. 2020). It is ``I(y_tau; f) - I(y_tau; f | f(Z_R))``:
+    ``trajectory_information`` less what the observations tell beyond the reference set,
+    so it tends to ``trajectory_information`` as ``Z_R`` pins the GP down along the
+    rollout (``Sigma_j(tau, tau | R)`` well below ``s2_n,j``).
 
     Args:
         f0: start GP states `b x d_f`; actions `b x T x d_u`.
