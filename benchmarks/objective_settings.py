@@ -4,7 +4,7 @@
                                             [--systems SYSTEM ...]
     python benchmarks/objective_settings.py --runs DIR --report-only
 
-Four experiments, each through ``python -m glx.study run`` (resumable) into ``DIR``, and
+Five experiments, each through ``python -m glx.study run`` (resumable) into ``DIR``, and
 ``benchmarks/results/objective_settings.md``:
 
 1. **The re-plan interval** ``execution.replan_every=k`` on the cart-pole (seeds 0-19,

@@ -13,7 +13,7 @@ from a seed of their own), the variance left once the GP at R is known as well,
 ``Var[f(z) | D, f(R)] = Sigma(z, z) - Sigma(z, R) Sigma(R, R)^-1 Sigma(R, z)``, as a share
 of the first and as a multiple of the fitted noise variance (the level below which a
 rollout's observations cannot resolve f). R is drawn as `mi` draws it
-(``glx.methods.mi.ReferenceDraw``, ``reference_seed`` 4242).
+(``glx.methods.mi.ReferenceDraw``, from the run's ``method.reference_seed``).
 """
 
 from __future__ import annotations
@@ -24,13 +24,16 @@ import tempfile
 import torch
 
 import glx
+from glx.errors import UsageError
 from glx.methods.mi import ReferenceDraw
+from glx.models.base import DynamicsModel
 from glx.planning.covariances import ReferenceSet
 
 TEST_SEED, CHUNK = 7, 500
 
 
-def leftover(model, points, reference: ReferenceSet) -> tuple[torch.Tensor, torch.Tensor]:
+def leftover(model: DynamicsModel, points, reference: ReferenceSet
+             ) -> tuple[torch.Tensor, torch.Tensor]:
     """Posterior variance at ``points`` and what is left of it given f(R): `m x P` each."""
     cov = model.covariance(points, points).diagonal(dim1=-2, dim2=-1)
     w = torch.linalg.solve_triangular(reference.chol,
@@ -41,7 +44,7 @@ def leftover(model, points, reference: ReferenceSet) -> tuple[torch.Tensor, torc
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--system", default="cartpole")
-    parser.add_argument("--target", default="delta", choices=("delta", "next"))
+    parser.add_argument("--target", default="delta", help="model.target")
     parser.add_argument("--n-iter", type=int, default=4)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--sizes", type=int, nargs="+", default=[256, 1024, 4096])
@@ -49,7 +52,10 @@ def main() -> None:
     args = parser.parse_args()
     overrides = [f"system={args.system}", "method=mi", f"model.target={args.target}",
                  f"n_iter={args.n_iter}", f"seed={args.seed}", "progress=false"]
-    glx.check(overrides)  # a bad setting is a one-line error before the run
+    try:  # a bad setting is a one-line error before the run
+        glx.check(overrides)
+    except UsageError as err:
+        parser.error(str(err))
     with tempfile.TemporaryDirectory() as tmp:
         run = glx.experiment(overrides, run_dir=tmp)
     model, system = run.model, run.system
@@ -64,7 +70,8 @@ def main() -> None:
           "(mean) | left ÷ noise (90th pct) |")
     print("|---|---|---|---|---|---|")
     for size in args.sizes:
-        reference = ReferenceSet.build(model, *ReferenceDraw(size, 4242, False).inputs(system))
+        draw = ReferenceDraw(size, int(run.config.method.reference_seed), False)
+        reference = ReferenceSet.build(model, *draw.inputs(system))
         with torch.no_grad():
             parts = [leftover(model, model.covariance_points(f[i:i + CHUNK], u[i:i + CHUNK]),
                               reference) for i in range(0, args.test, CHUNK)]
