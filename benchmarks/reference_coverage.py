@@ -4,9 +4,9 @@
         [--n-iter 4] [--seed 0] [--sizes 256 1024 4096] [--test 2000]
 
 `mi` maximises what a rollout's observations tell about the GP at a reference set R
-(``glx.planning.mutual_information``). Where R is too coarse for an output, knowing the GP
-at R leaves much of its variance elsewhere in the box unexplained, and the information
-about R says little about the error the model is scored on. This runs `mi` for
+(``glx.planning.objectives.mutual_information``). Where R is too coarse for an output,
+knowing the GP at R leaves much of its variance elsewhere in the box unexplained, and the
+information about R says little about the error the model is scored on. This runs `mi` for
 ``--n-iter`` iterations and, on its last fitted model, prints per output and per R: the
 posterior variance at uniform test points in the box (the evaluation's kind of points,
 from a seed of their own), the variance left once the GP at R is known as well,
