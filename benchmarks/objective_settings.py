@@ -183,6 +183,15 @@ def interval_effects(out: Path) -> list[str]:
             "one; it steers to no target):", "", *rows, ""]
 
 
+def against_mi_and_paper(rows: list[tuple], label: str, mine: dict[str, dict[int, float]],
+                         study_mi: dict[str, dict[int, float]],
+                         paper: dict[str, dict[str, dict[int, float]]]) -> None:
+    """``versus`` the study's ``mi``, then each of the paper's four (``paper``)."""
+    versus(rows, label, mine, study_mi, "mi (study)")
+    for p in PAPER:
+        versus(rows, label, mine, paper[p], p)
+
+
 def mi_delta_section(out: Path, base: dict[str, dict[str, float]]) -> list[str]:
     delta = runs_dir(RESULTS, "cartpole", "delta")
     rows: list[tuple] = []
@@ -191,9 +200,7 @@ def mi_delta_section(out: Path, base: dict[str, dict[str, float]]) -> list[str]:
     for name, method in (("mi_r1024", "mi"), ("mi_maxiter800", "mi"), ("mi_seeded", "mi"),
                          ("info_logdet", "info")):
         mine = ratios(runs_dir(out / name, "cartpole", "delta"), method, base)
-        versus(rows, name, mine, study_mi, "mi (study)")
-        for p in PAPER:
-            versus(rows, name, mine, paper[p], p)
+        against_mi_and_paper(rows, name, mine, study_mi, paper)
     for p in PAPER:
         versus(rows, "mi (study)", study_mi, paper[p], p)
     return ["## 2. `mi` with `model.target=delta` on the cart-pole", "",
@@ -254,9 +261,8 @@ def limit_section(out: Path) -> list[str]:
         if not any(mine.values()):
             continue
         rows: list[tuple] = []
-        versus(rows, "info_logdet", mine, ratios(study, "mi", base), "mi (study)")
-        for p in PAPER:
-            versus(rows, "info_logdet", mine, ratios(study, p, base), p)
+        against_mi_and_paper(rows, "info_logdet", mine, ratios(study, "mi", base),
+                             {p: ratios(study, p, base) for p in PAPER})
         lines += [f"### {system}", "", *table(rows), ""]
     if not lines:
         return []

@@ -43,9 +43,11 @@ def final(runs: Mapping[int, Sequence[Record]], family: str) -> dict[int, dict[s
 #: the summary compares only these with the priors (delta targets have a prior of their own)
 DEFAULT_MODEL = ("", "closed")
 PRIOR = "prior mean, "  # the prior means' rows: PRIOR + "x′ = 0" or "x′ = x"
+#: one task's rows: ``{row: (seeds or None for a prior, {measure: error ÷ random or None})}``
+Rows = Mapping[str, tuple[int | None, Mapping[str, float | None]]]
 
 
-def task_rows(results: Path, task: str) -> dict[str, tuple[int | None, dict[str, float | None]]]:
+def task_rows(results: Path, task: str) -> Rows:
     """``{row: (seeds, {measure: error ÷ random})}``: the two prior means (seeds ``None``),
     then every method of every run folder (``<method>+<setting>`` outside ``runs``);
     ``{}`` without complete random runs (the denominators)."""
@@ -79,8 +81,7 @@ def task_rows(results: Path, task: str) -> dict[str, tuple[int | None, dict[str,
     return rows
 
 
-def task_table(task: str, rows: Mapping[str, tuple[int | None, Mapping[str, float | None]]]
-               ) -> list[str]:
+def task_table(task: str, rows: Rows) -> list[str]:
     """One task's table of ``task_rows``."""
     lines = [f"### {task}", "", "| prediction | seeds | " + " | ".join(MEASURES) + " |",
              "|---|---|" + "---|" * len(MEASURES)]
@@ -90,8 +91,7 @@ def task_table(task: str, rows: Mapping[str, tuple[int | None, Mapping[str, floa
     return [*lines, ""]
 
 
-def summary(tables: Mapping[str, Mapping[str, tuple[int | None, Mapping[str, float | None]]]]
-            ) -> list[str]:
+def summary(tables: Mapping[str, Rows]) -> list[str]:
     """Per task and measure: the better prior mean, the best entry of the default model
     (``DEFAULT_MODEL``; random actions left out: they are 1 by construction) and how many
     such entries are below the better prior."""
